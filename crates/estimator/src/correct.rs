@@ -1,0 +1,165 @@
+//! Correction from leg kinematics, contact augmentation (touchdown) and marginalisation
+//! (liftoff) (Hartley et al. 2020, §V-B "right-invariant observation", §V-D augmentation).
+//!
+//! Measurement of contact i: `p_rel = Rᵀ(d_i − p) + n`, n ~ N(0, cov), in the IMU frame — the
+//! form Y = X⁻¹b + V. With X_true = Exp(ξ)X̂ the innovation
+//! `z = R̂ p_rel − (d̂_i − p̂) = η_Rᵀ(ξ_d − ξ_p) + R̂ n ≈ H ξ + R̂ n`, where H has exactly two
+//! nonzero 3×3 blocks per contact, −I at ξ_p and +I at ξ_{d_i}, and no state dependence.
+//! So P Hᵀ is a column difference of P, S = H P Hᵀ + N a 3K×3K matrix, and the Joseph update
+//! costs two 21×3K×21 products.
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+use crate::Iekf;
+use crate::error::{EkfStatus, MeasurementFault};
+use crate::state::{CONTACT, Covariance, DIM, ErrorVector, ImuState, MAX_CONTACTS, POS};
+
+/// One foot's leg-kinematics input to [`Iekf::correct`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactMeasurement {
+    /// Whether the foot is in contact (e.g. from [`crate::ContactDetector`]).
+    pub in_contact: bool,
+    /// Contact point (rear point of the foot) relative to the IMU, expressed in the IMU frame (m).
+    pub p_rel: Vector3<f64>,
+    /// Covariance of `p_rel` (m²), IMU frame; typically J·(0.017² I)·Jᵀ from the leg Jacobian.
+    pub cov: Matrix3<f64>,
+}
+
+impl ContactMeasurement {
+    /// A foot not in contact (its position and covariance are ignored).
+    pub const NONE: Self = Self { in_contact: false, p_rel: Vector3::new(0.0, 0.0, 0.0), cov: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) };
+
+    fn check(&self, foot: usize, max_dist: f64) -> Result<(), MeasurementFault> {
+        if !self.p_rel.iter().all(|x| x.is_finite()) {
+            return Err(MeasurementFault::NonFinitePosition(foot));
+        }
+        if self.p_rel.norm() > max_dist {
+            return Err(MeasurementFault::OutOfRange(foot));
+        }
+        if !self.cov.iter().all(|x| x.is_finite()) {
+            return Err(MeasurementFault::NonFiniteCovariance(foot));
+        }
+        if (0..3).any(|k| self.cov[(k, k)] < 0.0) {
+            return Err(MeasurementFault::NegativeVariance(foot));
+        }
+        Ok(())
+    }
+}
+
+/// Zero the rows and columns of contact `i` (marginalisation of a Gaussian).
+pub(crate) fn zero_contact_block(p: &mut Covariance, i: usize) {
+    p.fixed_rows_mut::<3>(CONTACT[i]).fill(0.0);
+    p.fixed_columns_mut::<3>(CONTACT[i]).fill(0.0);
+}
+
+/// Add contact `i` at d = p + R p_rel. Its error is ξ_d = ξ_p − R̂ n, so
+/// P_{d,·} = P_{p,·} and P_{dd} = P_{pp} + R̂ cov R̂ᵀ (Hartley et al. 2020, eq. (52)).
+pub(crate) fn augment_contact(x: &mut ImuState, p: &mut Covariance, i: usize, m: &ContactMeasurement) {
+    let c = CONTACT[i];
+    x.contacts[i] = x.position + x.rotation * m.p_rel;
+    x.active[i] = true;
+    let row: SMatrix<f64, 3, DIM> = p.fixed_rows::<3>(POS).into_owned();
+    p.fixed_rows_mut::<3>(c).copy_from(&row);
+    let col: SMatrix<f64, DIM, 3> = p.fixed_columns::<3>(POS).into_owned();
+    p.fixed_columns_mut::<3>(c).copy_from(&col);
+    let n = x.rotation * sym(&m.cov) * x.rotation.transpose();
+    let blk = p.fixed_view::<3, 3>(POS, POS) + n;
+    p.fixed_view_mut::<3, 3>(c, c).copy_from(&blk);
+}
+
+fn sym(m: &Matrix3<f64>) -> Matrix3<f64> {
+    (m + m.transpose()) * 0.5
+}
+
+/// Stacked Kalman update for `M = 3·n` rows, contacts `slots[..n]`. Returns δ and the Joseph
+/// covariance `(I−KH)P(I−KH)ᵀ + KNKᵀ`, or `None` if S is not positive definite.
+fn kalman_update<const M: usize>(
+    x: &ImuState,
+    p: &Covariance,
+    slots: &[usize],
+    meas: &[ContactMeasurement; MAX_CONTACTS],
+) -> Option<(ErrorVector, Covariance)> {
+    let mut c = SMatrix::<f64, DIM, M>::zeros(); // P Hᵀ
+    let mut z = SVector::<f64, M>::zeros();
+    let mut n = SMatrix::<f64, M, M>::zeros();
+    for (k, &i) in slots.iter().enumerate() {
+        let col = p.fixed_columns::<3>(CONTACT[i]) - p.fixed_columns::<3>(POS);
+        c.fixed_columns_mut::<3>(3 * k).copy_from(&col);
+        let zi = x.rotation * meas[i].p_rel - (x.contacts[i] - x.position);
+        z.fixed_rows_mut::<3>(3 * k).copy_from(&zi);
+        let ni = x.rotation * sym(&meas[i].cov) * x.rotation.transpose();
+        n.fixed_view_mut::<3, 3>(3 * k, 3 * k).copy_from(&ni);
+    }
+    let mut hc = SMatrix::<f64, M, M>::zeros(); // H P Hᵀ
+    for (k, &i) in slots.iter().enumerate() {
+        let rows = c.fixed_rows::<3>(CONTACT[i]) - c.fixed_rows::<3>(POS);
+        hc.fixed_rows_mut::<3>(3 * k).copy_from(&rows);
+    }
+    let s = n + (hc + hc.transpose()) * 0.5;
+    let chol = s.cholesky()?;
+    let kt: SMatrix<f64, M, DIM> = chol.solve(&c.transpose()); // Kᵀ = S⁻¹ (P Hᵀ)ᵀ
+    let k = kt.transpose();
+    let delta = k * z;
+    let mut p1 = *p;
+    p1.gemm(-1.0, &k, &c.transpose(), 1.0); // (I − KH) P
+    let mut d = SMatrix::<f64, DIM, M>::zeros(); // P1 Hᵀ
+    for (j, &i) in slots.iter().enumerate() {
+        let col = p1.fixed_columns::<3>(CONTACT[i]) - p1.fixed_columns::<3>(POS);
+        d.fixed_columns_mut::<3>(3 * j).copy_from(&col);
+    }
+    let kn_minus_d = k * n - d;
+    p1.gemm(1.0, &kn_minus_d, &kt, 1.0); // P1 − P1HᵀKᵀ + KNKᵀ
+    let out = (p1 + p1.transpose()) * 0.5;
+    Some((delta, out))
+}
+
+impl Iekf {
+    /// Correct with leg kinematics and manage contacts, in this order: feet that lifted off are
+    /// marginalised out; feet that stay in contact give one stacked right-invariant update
+    /// (Joseph form); feet that touched down are augmented at p + R p_rel (no update from them
+    /// this tick). Any invalid in-contact measurement rejects the whole call, state unchanged.
+    pub fn correct(&mut self, feet: &[ContactMeasurement; MAX_CONTACTS]) -> EkfStatus {
+        for (i, m) in feet.iter().enumerate() {
+            if m.in_contact {
+                if let Err(f) = m.check(i, self.settings.max_contact_distance) {
+                    return EkfStatus::RejectedMeasurement(f);
+                }
+            }
+        }
+        let mut x = self.state;
+        let mut p = self.cov;
+        let mut slots = [0usize; MAX_CONTACTS];
+        let mut n = 0;
+        for i in 0..MAX_CONTACTS {
+            if x.active[i] && !feet[i].in_contact {
+                x.active[i] = false;
+                x.contacts[i] = Vector3::zeros();
+                zero_contact_block(&mut p, i);
+            } else if x.active[i] {
+                slots[n] = i;
+                n += 1;
+            }
+        }
+        let upd = match n {
+            1 => kalman_update::<3>(&x, &p, &slots[..1], feet),
+            2 => kalman_update::<6>(&x, &p, &slots[..2], feet),
+            _ => Some((ErrorVector::zeros(), p)),
+        };
+        let Some((delta, p_new)) = upd else {
+            return EkfStatus::NumericalFailure;
+        };
+        x.retract(&delta);
+        p = p_new;
+        for i in 0..MAX_CONTACTS {
+            if !x.active[i] && feet[i].in_contact {
+                augment_contact(&mut x, &mut p, i, &feet[i]);
+            }
+        }
+        if !x.is_finite() || !p.iter().all(|v| v.is_finite()) {
+            return EkfStatus::NumericalFailure;
+        }
+        self.state = x;
+        self.cov = p;
+        EkfStatus::Ok
+    }
+}
