@@ -3,7 +3,7 @@
 <!-- Inertials are in the link frames (rpy 0); the foot crank and plantar rod masses are
      lumped into toe_*. No floating joint: add a free joint at the root link `pelvis`.
      Armature (reflected rotor inertia), spring stiffness, the achilles rods, contacts and
-     the IMU are in cassie.toml. -->
+     the IMU, the motors (joint-side torque, reduction 1) are in cassie.toml. -->
 <robot name="cassie">
   <link name="pelvis">
     <inertial>
@@ -276,54 +276,4 @@
     <parent link="knee_right"/>
     <child link="knee_spring_right"/>
   </joint>
-  <transmission name="hip_roll_left_trans">
-    <type>transmission_interface/SimpleTransmission</type>
-    <joint name="hip_roll_left"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="hip_roll_left_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
-  </transmission>
-  <transmission name="hip_yaw_left_trans">
-    <type>transmission_interface/SimpleTransmission</type>
-    <joint name="hip_yaw_left"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="hip_yaw_left_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
-  </transmission>
-  <transmission name="hip_pitch_left_trans">
-    <type>transmission_interface/SimpleTransmission</type>
-    <joint name="hip_pitch_left"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="hip_pitch_left_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
-  </transmission>
-  <transmission name="knee_left_trans">
-    <type>transmission_interface/SimpleTransmission</type>
-    <joint name="knee_left"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="knee_left_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
-  </transmission>
-  <transmission name="toe_left_trans">
-    <type>transmission_interface/SimpleTransmission</type>
-    <joint name="toe_left"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="toe_left_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
-  </transmission>
-  <transmission name="hip_roll_right_trans">
-    <type>transmission_interface/SimpleTransmission</type>
-    <joint name="hip_roll_right"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="hip_roll_right_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
-  </transmission>
-  <transmission name="hip_yaw_right_trans">
-    <type>transmission_interface/SimpleTransmission</type>
-    <joint name="hip_yaw_right"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="hip_yaw_right_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
-  </transmission>
-  <transmission name="hip_pitch_right_trans">
-    <type>transmission_interface/SimpleTransmission</type>
-    <joint name="hip_pitch_right"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="hip_pitch_right_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
-  </transmission>
-  <transmission name="knee_right_trans">
-    <type>transmission_interface/SimpleTransmission</type>
-    <joint name="knee_right"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="knee_right_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
-  </transmission>
-  <transmission name="toe_right_trans">
-    <type>transmission_interface/SimpleTransmission</type>
-    <joint name="toe_right"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
-    <actuator name="toe_right_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
-  </transmission>
 </robot>

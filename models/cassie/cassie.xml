@@ -18,7 +18,7 @@
   <worldbody>
     <light name="sun" pos="0 0 4" dir="0 0 -1" directional="true"/>
     <geom name="floor" type="plane" size="0 0 0.05" contype="3" conaffinity="0" condim="3" friction="0.8 0.005 0.0001" rgba="0.6 0.65 0.7 1"/>
-    <body name="pelvis" pos="0 0 0.945931298638672">
+    <body name="pelvis" pos="0 0 0.9459312986386719">
       <freejoint name="floating_base"/>
       <inertial pos="0.05066 0.000346 0.02841" mass="10.33" fullinertia="0.094158 0.084066 0.11277 0.0001685 0.015026 0.0005156"/>
       <geom type="box" pos="0.03 0 0" size="0.08 0.12 0.07"/>
@@ -163,6 +163,6 @@
     <framequat name="imu_quat" objtype="site" objname="imu"/>
   </sensor>
   <keyframe>
-    <key name="stand" qpos="0 0 0.945931298638672 1 0 0 0 0 0 0.582068813122628 -1.4 0 1.62435644415716 0 -1.67991426725395 0 0 0.582068813122628 -1.4 0 1.62435644415716 0 -1.67991426725395"/>
+    <key name="stand" qpos="0 0 0.9459312986386719 1 0 0 0 0 0 0.5820688131226277 -1.4 0 1.6243564441571645 0 -1.6799142672539475 0 0 0.5820688131226277 -1.4 0 1.6243564441571627 0 -1.6799142672539453"/>
   </keyframe>
 </mujoco>

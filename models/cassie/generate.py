@@ -91,18 +91,26 @@ def link_inertial(link: dict):
 
 
 # ----------------------------------------------------------------------------- formatting
-def num(x: float) -> str:
-    """Shortest text for table numbers; 15 significant digits for computed ones."""
-    x = float(x)
+def num(x: float, computed: bool = False) -> str:
+    """Shortest exact text of a number; computed numbers are first rounded to 15 significant
+    digits so that the text does not depend on the last bit of the arithmetic."""
+    x = float(f"{float(x):.15g}") if computed else float(x)
     if x == 0.0:
         return "0"
     s = repr(x)
-    s = s if len(s) <= 17 else f"{x:.15g}"
     return s[:-2] if s.endswith(".0") else s
 
 
-def vec(v) -> str:
-    return " ".join(num(x) for x in v)
+def vec(v, computed: bool = False) -> str:
+    return " ".join(num(x, computed) for x in v)
+
+
+def cnum(x) -> str:
+    return num(x, True)
+
+
+def cvec(v) -> str:
+    return vec(v, True)
 
 
 # ----------------------------------------------------------------------------- the table
@@ -187,16 +195,16 @@ def write_urdf(mdl: Model) -> str:
            "<!-- Inertials are in the link frames (rpy 0); the foot crank and plantar rod masses are",
            "     lumped into toe_*. No floating joint: add a free joint at the root link `pelvis`.",
            "     Armature (reflected rotor inertia), spring stiffness, the achilles rods, contacts and",
-           "     the IMU are in cassie.toml. -->",
+           "     the IMU, the motors (joint-side torque, reduction 1) are in cassie.toml. -->",
            f'<robot name="{t["robot"]["name"]}">']
     for link in t["link"]:
         mass, com, i = mdl.inertials[link["name"]]
         out += [f'  <link name="{link["name"]}">',
                 "    <inertial>",
-                f'      <origin xyz="{vec(com)}" rpy="0 0 0"/>',
-                f'      <mass value="{num(mass)}"/>',
-                f'      <inertia ixx="{num(i[0, 0])}" ixy="{num(i[0, 1])}" ixz="{num(i[0, 2])}" '
-                f'iyy="{num(i[1, 1])}" iyz="{num(i[1, 2])}" izz="{num(i[2, 2])}"/>',
+                f'      <origin xyz="{cvec(com)}" rpy="0 0 0"/>',
+                f'      <mass value="{cnum(mass)}"/>',
+                f'      <inertia ixx="{cnum(i[0, 0])}" ixy="{cnum(i[0, 1])}" ixz="{cnum(i[0, 2])}" '
+                f'iyy="{cnum(i[1, 1])}" iyz="{cnum(i[1, 2])}" izz="{cnum(i[2, 2])}"/>',
                 "    </inertial>",
                 "  </link>"]
     for j in mdl.dfs_joints():
@@ -211,12 +219,6 @@ def write_urdf(mdl: Model) -> str:
                     f'velocity="{num(j["velocity"])}"/>',
                     f'    <dynamics damping="{num(j["damping"])}" friction="0"/>']
         out.append("  </joint>")
-    for m in t["motor"]:
-        out += [f'  <transmission name="{m["joint"]}_trans">',
-                "    <type>transmission_interface/SimpleTransmission</type>",
-                f'    <joint name="{m["joint"]}"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>',
-                f'    <actuator name="{m["name"]}"><mechanicalReduction>1</mechanicalReduction></actuator>',
-                "  </transmission>"]
     out.append("</robot>")
     return "\n".join(out) + "\n"
 
@@ -250,7 +252,7 @@ def shapes(mdl: Model, link: str):
         return [("capsule", 'fromto="0 0 0 0.11877 -0.01 0" size="0.01"', "visual")]
     if base == "toe":
         a, b, r = mdl.foot_capsule(side)
-        ft = f'fromto="{vec(a)} {vec(b)}" size="{num(r)}"'
+        ft = f'fromto="{cvec(a)} {cvec(b)}" size="{num(r)}"'
         return [("capsule", ft, "visual"), ("capsule", ft, "foot")]
     raise ValueError(link)
 
@@ -299,9 +301,9 @@ def write_mjcf(mdl: Model, polycoef: dict[str, float], key_qpos) -> str:
             out.append(f'{ind}  <freejoint name="floating_base"/>')
         else:
             q = matrix_to_quat(rpy_to_matrix(joint["rpy"]))
-            out.append(f'{ind}<body name="{link}" pos="{vec(joint["xyz"])}" quat="{vec(q)}">')
-        out.append(f'{ind}  <inertial pos="{vec(com)}" mass="{num(mass)}" fullinertia="'
-                   f'{vec([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])}"/>')
+            out.append(f'{ind}<body name="{link}" pos="{vec(joint["xyz"])}" quat="{cvec(q)}">')
+        out.append(f'{ind}  <inertial pos="{cvec(com)}" mass="{cnum(mass)}" fullinertia="'
+                   f'{cvec([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])}"/>')
         if joint is not None and joint["type"] == "revolute":
             j = joint
             out.append(f'{ind}  <joint name="{j["name"]}" type="hinge" axis="{vec(j["axis"])}" '
@@ -333,7 +335,7 @@ def write_mjcf(mdl: Model, polycoef: dict[str, float], key_qpos) -> str:
     out.append(f'    <!-- MuJoCo holds L - L(qpos0) = polycoef[0]: polycoef[0] = length - L(qpos0) -->')
     for lc in t["loop_closure"]:
         out.append(f'    <tendon name="{lc["name"]}" tendon1="{lc["name"]}" '
-                   f'polycoef="{num(polycoef[lc["name"]])} 0 0 0 0" solref="{vec(sim["rod_solref"])}" '
+                   f'polycoef="{cnum(polycoef[lc["name"]])} 0 0 0 0" solref="{vec(sim["rod_solref"])}" '
                    f'solimp="{vec(sim["rod_solimp"])}"/>')
     out.append("  </equality>")
     out.append("  <actuator>")
