@@ -14,6 +14,7 @@ use crate::Iekf;
 use crate::error::{EkfStatus, MeasurementFault};
 use crate::state::{CONTACT, Covariance, DIM, ErrorVector, ImuState, MAX_CONTACTS, POS};
 
+
 /// One foot's leg-kinematics input to [`Iekf::correct`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactMeasurement {
@@ -62,7 +63,7 @@ pub(crate) fn augment_contact(x: &mut ImuState, p: &mut Covariance, i: usize, m:
     p.fixed_rows_mut::<3>(c).copy_from(&row);
     let col: SMatrix<f64, DIM, 3> = p.fixed_columns::<3>(POS).into_owned();
     p.fixed_columns_mut::<3>(c).copy_from(&col);
-    let n = x.rotation * sym(&m.cov) * x.rotation.transpose();
+    let n = sym(&(x.rotation * sym(&m.cov) * x.rotation.transpose()));
     let blk = p.fixed_view::<3, 3>(POS, POS) + n;
     p.fixed_view_mut::<3, 3>(c, c).copy_from(&blk);
 }
@@ -143,13 +144,15 @@ impl Iekf {
         let upd = match n {
             1 => kalman_update::<3>(&x, &p, &slots[..1], feet),
             2 => kalman_update::<6>(&x, &p, &slots[..2], feet),
-            _ => Some((ErrorVector::zeros(), p)),
+            _ => None,
         };
-        let Some((delta, p_new)) = upd else {
-            return EkfStatus::NumericalFailure;
-        };
-        x.retract(&delta);
-        p = p_new;
+        if n > 0 {
+            let Some((delta, p_new)) = upd else {
+                return EkfStatus::NumericalFailure;
+            };
+            x.retract(&delta);
+            p = p_new;
+        }
         for i in 0..MAX_CONTACTS {
             if !x.active[i] && feet[i].in_contact {
                 augment_contact(&mut x, &mut p, i, &feet[i]);

@@ -119,6 +119,7 @@ impl Iekf {
         self.cov = cov;
         for i in 0..crate::MAX_CONTACTS {
             if !st.active[i] {
+                self.state.contacts[i] = Vector3::zeros();
                 crate::correct::zero_contact_block(&mut self.cov, i);
             }
         }

@@ -97,7 +97,10 @@ pub fn sample_state(seed: f64) -> ImuState {
         Vector3::new(1.0 + seed, -2.0, 0.9 * seed),
         Vector3::new(0.5, -0.3 * seed, 0.2),
     );
-    x.contacts = [Vector3::new(1.1, 0.13 + seed, 0.0), Vector3::new(0.9, -0.13, 0.05 * seed)];
+    x.contacts = [
+        x.position + Vector3::new(0.1, 0.13 + 0.1 * seed, -0.9),
+        x.position + Vector3::new(-0.1, -0.13, -0.85 + 0.05 * seed),
+    ];
     x.active = [true, true];
     x.gyro_bias = Vector3::new(0.01, -0.02, 0.005 * seed);
     x.accel_bias = Vector3::new(-0.05, 0.03 * seed, 0.1);
