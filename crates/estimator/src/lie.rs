@@ -4,7 +4,7 @@
 //! exponential of ξ = (φ, ρ_v, ρ_p, ρ_d1, …) is `[Exp(φ), J_l(φ)ρ_v, J_l(φ)ρ_p, …]`
 //! with `J_l` the left Jacobian of SO(3) (Hartley et al. 2020, eq. (13)–(14)).
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 /// Angles below this use Taylor series (rad).
 const SMALL_ANGLE: f64 = 1e-5;
@@ -59,6 +59,15 @@ pub fn so3_left_jacobian_inv(phi: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// SO(3) logarithm `Log(R)` (rad, axis × angle). `r` must be a rotation matrix.
+/// Goes through the quaternion (Shepperd's method), so it is accurate for tiny angles, where
+/// the `acos(trace)` form loses half the digits.
 pub fn so3_log(r: &Matrix3<f64>) -> Vector3<f64> {
-    Rotation3::from_matrix_unchecked(*r).scaled_axis()
+    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
+    let (w, v) = if q.w < 0.0 { (-q.w, -q.imag()) } else { (q.w, q.imag()) };
+    let n = v.norm();
+    if n < 1e-12 {
+        v * (2.0 / w)
+    } else {
+        v * (2.0 * n.atan2(w) / n)
+    }
 }
