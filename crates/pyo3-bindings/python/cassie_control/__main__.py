@@ -1,0 +1,40 @@
+"""Command line of cassie_control: ``python -m cassie_control <command> [options]``.
+
+Commands are registered in ``COMMANDS`` as ``name: (module, help)``; a command module provides
+``add_arguments(parser)`` and ``main(args) -> int`` (the exit status). Modules are imported
+only when their command runs, so a broken or slow command does not affect the others.
+To add a command (e.g. ``run``, ``trials``, ``bridge``), add one line to ``COMMANDS``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+COMMANDS: dict[str, tuple[str, str]] = {
+    "crosscheck": ("cassie_control.crosscheck",
+                   "compare the Rust dynamics with MuJoCo on random states (exit 1 on failure)"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m cassie_control",
+                                     description="cassie_control: Cassie running controller tools")
+    sub = parser.add_subparsers(dest="command", metavar="command", required=True)
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_module=module)
+        mod = importlib.import_module(module)
+        mod.add_arguments(p)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(importlib.import_module(args._module).main(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
