@@ -183,7 +183,9 @@ impl Cassie {
 
     /// Builds Cassie from files.
     pub fn from_files(urdf: &std::path::Path, table: &std::path::Path) -> Result<Cassie, ModelBuildError> {
-        let read = |p: &std::path::Path| std::fs::read_to_string(p).map_err(|e| ModelBuildError::Io { path: p.display().to_string(), reason: e.to_string() });
+        let read = |p: &std::path::Path| {
+            std::fs::read_to_string(p).map_err(|e| ModelBuildError::Io { path: p.display().to_string(), reason: e.to_string() })
+        };
         Cassie::from_strs(&read(urdf)?, &read(table)?)
     }
 
@@ -192,14 +194,20 @@ impl Cassie {
         let mut model = Model::from_urdf_str(urdf)?;
         let table: RobotTable = toml::from_str(table).map_err(|e| ModelBuildError::Description(e.to_string()))?;
         if model.nq != NQ || model.nv != NV {
-            return Err(ModelBuildError::InvalidValue { what: "Cassie model size".into(), reason: format!("nq = {}, nv = {}; expected {NQ}, {NV}", model.nq, model.nv) });
+            return Err(ModelBuildError::InvalidValue {
+                what: "Cassie model size".into(),
+                reason: format!("nq = {}, nv = {}; expected {NQ}, {NV}", model.nq, model.nv),
+            });
         }
         for j in &table.joint {
             if model.joint_velocity_index(&j.name).is_none() {
                 continue; // fixed joints have no dof
             }
             let damping = model.dof[model.joint_velocity_index(&j.name).unwrap_or(0)].damping.max(j.damping);
-            model.set_joint_properties(&j.name, JointProperties { armature: j.armature, damping, stiffness: j.stiffness, spring_reference: 0.0 })?;
+            model.set_joint_properties(
+                &j.name,
+                JointProperties { armature: j.armature, damping, stiffness: j.stiffness, spring_reference: 0.0 },
+            )?;
         }
         for c in &table.loop_closure {
             model.add_distance_constraint(&c.name, &c.body_a, v3(&c.point_a), &c.body_b, v3(&c.point_b), c.length)?;
@@ -211,28 +219,46 @@ impl Cassie {
             let side = match c.foot.as_str() {
                 "left" => 0,
                 "right" => 1,
-                other => return Err(ModelBuildError::InvalidValue { what: format!("foot of contact `{}`", c.name), reason: format!("`{other}` is not left/right") }),
+                other => {
+                    return Err(ModelBuildError::InvalidValue {
+                        what: format!("foot of contact `{}`", c.name),
+                        reason: format!("`{other}` is not left/right"),
+                    });
+                }
             };
             let kind = match c.kind.as_str() {
                 "front" => 0,
                 "rear" => 1,
-                other => return Err(ModelBuildError::InvalidValue { what: format!("kind of contact `{}`", c.name), reason: format!("`{other}` is not front/rear") }),
+                other => {
+                    return Err(ModelBuildError::InvalidValue {
+                        what: format!("kind of contact `{}`", c.name),
+                        reason: format!("`{other}` is not front/rear"),
+                    });
+                }
             };
             contacts[side][kind] = Some(ContactPoint { frame, body: f.body, point: f.translation });
         }
-        let get = |s: usize, k: usize| contacts[s][k].ok_or_else(|| ModelBuildError::InvalidValue { what: "contacts".into(), reason: "need front and rear points on both feet".into() });
+        let get = |s: usize, k: usize| {
+            contacts[s][k].ok_or_else(|| ModelBuildError::InvalidValue {
+                what: "contacts".into(),
+                reason: "need front and rear points on both feet".into(),
+            })
+        };
         let contacts = [[get(0, 0)?, get(0, 1)?], [get(1, 0)?, get(1, 1)?]];
         let imu_frame = model.add_frame("imu", &table.imu.body, v3(&table.imu.position), Matrix3::identity())?;
         let mut motors = Vec::new();
         for m in &table.motor {
-            let v_index = model.joint_velocity_index(&m.joint).ok_or_else(|| ModelBuildError::UnknownName { kind: "joint", name: m.joint.clone() })?;
+            let v_index = model
+                .joint_velocity_index(&m.joint)
+                .ok_or_else(|| ModelBuildError::UnknownName { kind: "joint", name: m.joint.clone() })?;
             motors.push(Motor { name: m.name.clone(), v_index, gear_ratio: m.gear_ratio, effort: m.effort });
         }
         if motors.len() != NU {
             return Err(ModelBuildError::InvalidValue { what: "motors".into(), reason: format!("{} motors, expected {NU}", motors.len()) });
         }
         let body = |n: &str| model.body_index(n).ok_or_else(|| ModelBuildError::UnknownName { kind: "link", name: n.to_string() });
-        let vidx = |n: &str| model.joint_velocity_index(n).ok_or_else(|| ModelBuildError::UnknownName { kind: "joint", name: n.to_string() });
+        let vidx =
+            |n: &str| model.joint_velocity_index(n).ok_or_else(|| ModelBuildError::UnknownName { kind: "joint", name: n.to_string() });
         let toe_bodies = [body("toe_left")?, body("toe_right")?];
         let knee_spring_v = [vidx("knee_joint_left")?, vidx("knee_joint_right")?];
         let heel_spring_v = [vidx("ankle_spring_joint_left")?, vidx("ankle_spring_joint_right")?];

@@ -26,10 +26,12 @@ pub fn distance_constraints(model: &Model, data: &mut Data) -> Result<(), StateE
         data.constraint_residual[k] = dist - c.length;
         let mut ja = std::mem::take(&mut data.jac_a);
         let mut jb = std::mem::take(&mut data.jac_b);
-        let res = point_jacobian(model, data, c.body_a, &c.point_a, &mut ja).and_then(|_| point_jacobian(model, data, c.body_b, &c.point_b, &mut jb));
+        let res = point_jacobian(model, data, c.body_a, &c.point_a, &mut ja)
+            .and_then(|_| point_jacobian(model, data, c.body_b, &c.point_b, &mut jb));
         if res.is_ok() {
             for col in 0..model.nv {
-                data.constraint_jacobian[(k, col)] = u.x * (ja[(0, col)] - jb[(0, col)]) + u.y * (ja[(1, col)] - jb[(1, col)]) + u.z * (ja[(2, col)] - jb[(2, col)]);
+                data.constraint_jacobian[(k, col)] =
+                    u.x * (ja[(0, col)] - jb[(0, col)]) + u.y * (ja[(1, col)] - jb[(1, col)]) + u.z * (ja[(2, col)] - jb[(2, col)]);
             }
         }
         data.jac_a = ja;

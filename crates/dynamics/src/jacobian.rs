@@ -13,7 +13,11 @@ fn check_body(model: &Model, body: usize) -> Result<(), StateError> {
     Ok(())
 }
 
-fn check_shape<R: Dim, C: Dim, S: nalgebra::RawStorage<f64, R, C>>(out: &Matrix<f64, R, C, S>, rows: usize, nv: usize) -> Result<(), StateError> {
+fn check_shape<R: Dim, C: Dim, S: nalgebra::RawStorage<f64, R, C>>(
+    out: &Matrix<f64, R, C, S>,
+    rows: usize,
+    nv: usize,
+) -> Result<(), StateError> {
     if out.nrows() != rows {
         return Err(StateError::Length { what: "jacobian rows", expected: rows, got: out.nrows() });
     }

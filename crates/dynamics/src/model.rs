@@ -188,10 +188,8 @@ fn check_inertia(link: &str, i: &Matrix3<f64>) -> Result<(), ModelBuildError> {
     let scale = i.abs().max().max(1e-300);
     let eig = i.symmetric_eigenvalues();
     let tol = 1e-9 * scale;
-    let bad = eig.iter().any(|&e| e < -tol)
-        || eig[0] + eig[1] < eig[2] - tol
-        || eig[1] + eig[2] < eig[0] - tol
-        || eig[0] + eig[2] < eig[1] - tol;
+    let bad =
+        eig.iter().any(|&e| e < -tol) || eig[0] + eig[1] < eig[2] - tol || eig[1] + eig[2] < eig[0] - tol || eig[0] + eig[2] < eig[1] - tol;
     if bad { Err(ModelBuildError::InvalidInertia { link: link.to_string() }) } else { Ok(()) }
 }
 
@@ -281,7 +279,12 @@ impl Model {
                 idx_v: 0,
                 support: vec![0],
             }],
-            frames: vec![Frame { name: robot.links[root].name.clone(), body: 0, rotation: Matrix3::identity(), translation: Vector3::zeros() }],
+            frames: vec![Frame {
+                name: robot.links[root].name.clone(),
+                body: 0,
+                rotation: Matrix3::identity(),
+                translation: Vector3::zeros(),
+            }],
             joint_names: Vec::new(),
             dof: vec![JointProperties::default(); 6],
             lower_limit: Vec::new(),
@@ -363,7 +366,10 @@ impl Model {
                 }
                 let damping = joint.dynamics.as_ref().map_or(0.0, |d| d.damping);
                 if !damping.is_finite() || damping < 0.0 {
-                    return Err(ModelBuildError::InvalidValue { what: format!("damping of joint `{}`", joint.name), reason: format!("{damping}") });
+                    return Err(ModelBuildError::InvalidValue {
+                        what: format!("damping of joint `{}`", joint.name),
+                        reason: format!("{damping}"),
+                    });
                 }
                 let body_idx = self.bodies.len();
                 let mut support = self.bodies[parent_body].support.clone();
@@ -395,7 +401,12 @@ impl Model {
                 self.effort_limit.push(lim.effort);
                 self.velocity_limit.push(lim.velocity);
                 self.dof.push(JointProperties { damping, ..Default::default() });
-                self.frames.push(Frame { name: link.name.clone(), body: body_idx, rotation: Matrix3::identity(), translation: Vector3::zeros() });
+                self.frames.push(Frame {
+                    name: link.name.clone(),
+                    body: body_idx,
+                    rotation: Matrix3::identity(),
+                    translation: Vector3::zeros(),
+                });
             }
         }
         Ok(self.frames.len() - 1)
@@ -434,14 +445,23 @@ impl Model {
 
     /// Sets armature, damping and spring of a joint (model construction time only).
     pub fn set_joint_properties(&mut self, joint: &str, props: JointProperties) -> Result<(), ModelBuildError> {
-        let iv = self.joint_velocity_index(joint).filter(|&i| i >= 6).ok_or_else(|| ModelBuildError::UnknownName { kind: "joint", name: joint.to_string() })?;
+        let iv = self
+            .joint_velocity_index(joint)
+            .filter(|&i| i >= 6)
+            .ok_or_else(|| ModelBuildError::UnknownName { kind: "joint", name: joint.to_string() })?;
         for (what, x) in [("armature", props.armature), ("damping", props.damping), ("stiffness", props.stiffness)] {
             if !x.is_finite() || x < 0.0 {
-                return Err(ModelBuildError::InvalidValue { what: format!("{what} of joint `{joint}`"), reason: format!("{x} is not a finite non-negative number") });
+                return Err(ModelBuildError::InvalidValue {
+                    what: format!("{what} of joint `{joint}`"),
+                    reason: format!("{x} is not a finite non-negative number"),
+                });
             }
         }
         if !props.spring_reference.is_finite() {
-            return Err(ModelBuildError::InvalidValue { what: format!("spring reference of joint `{joint}`"), reason: "not finite".into() });
+            return Err(ModelBuildError::InvalidValue {
+                what: format!("spring reference of joint `{joint}`"),
+                reason: "not finite".into(),
+            });
         }
         self.dof[iv] = props;
         Ok(())
@@ -449,19 +469,39 @@ impl Model {
 
     /// Adds an operational frame (a contact point, a sensor site) rigidly attached to an existing
     /// frame; returns its index.
-    pub fn add_frame(&mut self, name: &str, parent_frame: &str, translation: Vector3<f64>, rotation: Matrix3<f64>) -> Result<usize, ModelBuildError> {
+    pub fn add_frame(
+        &mut self,
+        name: &str,
+        parent_frame: &str,
+        translation: Vector3<f64>,
+        rotation: Matrix3<f64>,
+    ) -> Result<usize, ModelBuildError> {
         if self.frame_index(name).is_some() {
             return Err(ModelBuildError::DuplicateName { kind: "frame", name: name.to_string() });
         }
-        let pf = self.frame_index(parent_frame).ok_or_else(|| ModelBuildError::UnknownName { kind: "frame", name: parent_frame.to_string() })?;
+        let pf =
+            self.frame_index(parent_frame).ok_or_else(|| ModelBuildError::UnknownName { kind: "frame", name: parent_frame.to_string() })?;
         let p = &self.frames[pf];
-        let frame = Frame { name: name.to_string(), body: p.body, rotation: p.rotation * rotation, translation: p.translation + p.rotation * translation };
+        let frame = Frame {
+            name: name.to_string(),
+            body: p.body,
+            rotation: p.rotation * rotation,
+            translation: p.translation + p.rotation * translation,
+        };
         self.frames.push(frame);
         Ok(self.frames.len() - 1)
     }
 
     /// Adds a distance constraint between points given in two link frames; returns its index.
-    pub fn add_distance_constraint(&mut self, name: &str, frame_a: &str, point_a: Vector3<f64>, frame_b: &str, point_b: Vector3<f64>, length: f64) -> Result<usize, ModelBuildError> {
+    pub fn add_distance_constraint(
+        &mut self,
+        name: &str,
+        frame_a: &str,
+        point_a: Vector3<f64>,
+        frame_b: &str,
+        point_b: Vector3<f64>,
+        length: f64,
+    ) -> Result<usize, ModelBuildError> {
         if !(length.is_finite() && length > 0.0) {
             return Err(ModelBuildError::InvalidValue { what: format!("length of constraint `{name}`"), reason: format!("{length}") });
         }

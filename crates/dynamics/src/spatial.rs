@@ -105,7 +105,8 @@ impl Force {
 
 impl Inertia {
     /// The zero inertia.
-    pub const ZERO: Inertia = Inertia { m: 0.0, h: Vector3::new(0.0, 0.0, 0.0), i: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) };
+    pub const ZERO: Inertia =
+        Inertia { m: 0.0, h: Vector3::new(0.0, 0.0, 0.0), i: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) };
 
     /// The spatial inertia of a body of mass `m` whose centre of mass sits at `c` from the reference
     /// point, with rotational inertia `i_com` about the centre of mass (all world axes).

@@ -5,7 +5,10 @@ mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use dynamics::{Data, compute_all_terms, crba, distance_constraints, frame_jacobian, gravity, nonlinear_effects, passive_forces, point_jacobian, point_jdot_v, rnea};
+use dynamics::{
+    Data, compute_all_terms, crba, distance_constraints, frame_jacobian, gravity, nonlinear_effects, passive_forces, point_jacobian,
+    point_jdot_v, rnea,
+};
 use nalgebra::SMatrix;
 
 struct Counting;

@@ -34,10 +34,13 @@ fn rod_jacobian_and_jdot_v_match_finite_differences() {
     let h = 1e-6;
     for _ in 0..100 {
         let (q, v) = common::random_state(model, &mut rng);
-        let fd = (residual(model, &mut data, &common::step(model, &q, &v, h)) - residual(model, &mut data, &common::step(model, &q, &v, -h))) / (2.0 * h);
+        let fd = (residual(model, &mut data, &common::step(model, &q, &v, h))
+            - residual(model, &mut data, &common::step(model, &q, &v, -h)))
+            / (2.0 * h);
         let an = jv(model, &mut data, &q, &v);
         assert!((&fd - &an).amax() < 1e-7, "J_h v {an} vs {fd}");
-        let fd2 = (jv(model, &mut data, &common::step(model, &q, &v, h), &v) - jv(model, &mut data, &common::step(model, &q, &v, -h), &v)) / (2.0 * h);
+        let fd2 = (jv(model, &mut data, &common::step(model, &q, &v, h), &v) - jv(model, &mut data, &common::step(model, &q, &v, -h), &v))
+            / (2.0 * h);
         forward_kinematics_vel(model, &mut data, &q, &v).unwrap();
         distance_constraints(model, &mut data).unwrap();
         let an2 = data.constraint_jdot_v.clone();

@@ -1,7 +1,10 @@
 //! Point and frame Jacobians and J̇·v against central finite differences.
 mod common;
 
-use dynamics::{Data, forward_kinematics, forward_kinematics_vel, frame_jacobian, frame_jdot_v, frame_placement, point_jacobian, point_jdot_v, point_position};
+use dynamics::{
+    Data, forward_kinematics, forward_kinematics_vel, frame_jacobian, frame_jdot_v, frame_placement, point_jacobian, point_jdot_v,
+    point_position,
+};
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 const H: f64 = 1e-6;

@@ -1,7 +1,7 @@
 //! Every way a model file can be wrong gets a typed error naming what is wrong.
 mod common;
 
-use dynamics::{Cassie, Data, ModelBuildError, Model, StateError, cassie, crba, nonlinear_effects};
+use dynamics::{Cassie, Data, Model, ModelBuildError, StateError, cassie, crba, nonlinear_effects};
 
 const GOOD: &str = r#"<robot name="two">
   <link name="base"><inertial><mass value="2"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
@@ -24,7 +24,9 @@ fn good_model_builds() {
 fn missing_parent_link() {
     let bad = GOOD.replace(r#"<parent link="base"/>"#, r#"<parent link="nowhere"/>"#);
     match build(&bad) {
-        Err(ModelBuildError::MissingLink { joint, role, link }) => assert_eq!((joint.as_str(), role, link.as_str()), ("j", "parent", "nowhere")),
+        Err(ModelBuildError::MissingLink { joint, role, link }) => {
+            assert_eq!((joint.as_str(), role, link.as_str()), ("j", "parent", "nowhere"))
+        }
         other => panic!("{other:?}"),
     }
 }

@@ -105,7 +105,12 @@ impl Dynamics {
     }
 
     /// Bias forces h(q, v) = C(q, v) v + g(q) (MuJoCo's qfrc_bias): (nv,).
-    fn bias<'py>(&mut self, py: Python<'py>, q: PyReadonlyArrayDyn<'py, f64>, v: PyReadonlyArrayDyn<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn bias<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: PyReadonlyArrayDyn<'py, f64>,
+        v: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = vec_of("q", &q, self.cassie.model.nq)?;
         let v = vec_of("v", &v, self.cassie.model.nv)?;
         let h = dynamics::nonlinear_effects(&self.cassie.model, &mut self.data, &q, &v).map_err(state_err)?;
@@ -120,7 +125,13 @@ impl Dynamics {
     }
 
     /// Inverse dynamics τ = M(q) a + h(q, v): (nv,).
-    fn rnea<'py>(&mut self, py: Python<'py>, q: PyReadonlyArrayDyn<'py, f64>, v: PyReadonlyArrayDyn<'py, f64>, a: PyReadonlyArrayDyn<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn rnea<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: PyReadonlyArrayDyn<'py, f64>,
+        v: PyReadonlyArrayDyn<'py, f64>,
+        a: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let n = self.cassie.model.nv;
         let (q, v, a) = (vec_of("q", &q, self.cassie.model.nq)?, vec_of("v", &v, n)?, vec_of("a", &a, n)?);
         let tau = dynamics::rnea(&self.cassie.model, &mut self.data, &q, &v, &a).map_err(state_err)?;
@@ -130,7 +141,12 @@ impl Dynamics {
     }
 
     /// Spring and damper forces −k(q − q_ref) − b v (MuJoCo's qfrc_passive): (nv,).
-    fn passive<'py>(&mut self, py: Python<'py>, q: PyReadonlyArrayDyn<'py, f64>, v: PyReadonlyArrayDyn<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn passive<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: PyReadonlyArrayDyn<'py, f64>,
+        v: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = vec_of("q", &q, self.cassie.model.nq)?;
         let v = vec_of("v", &v, self.cassie.model.nv)?;
         let t = dynamics::passive_forces(&self.cassie.model, &mut self.data, &q, &v).map_err(state_err)?;
@@ -138,7 +154,12 @@ impl Dynamics {
     }
 
     /// World pose of a body or frame: (position (3,), rotation (3, 3)).
-    fn body_pose<'py>(&mut self, py: Python<'py>, body: &str, q: PyReadonlyArrayDyn<'py, f64>) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)> {
+    fn body_pose<'py>(
+        &mut self,
+        py: Python<'py>,
+        body: &str,
+        q: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)> {
         let q = vec_of("q", &q, self.cassie.model.nq)?;
         let f = self.cassie.model.frame_index(body).ok_or_else(|| UnknownNameError::new_err(format!("unknown body or frame `{body}`")))?;
         dynamics::forward_kinematics(&self.cassie.model, &mut self.data, &q).map_err(state_err)?;
@@ -148,7 +169,13 @@ impl Dynamics {
     }
 
     /// World-aligned linear Jacobian of `point` (in the frame of `body`): (3, nv), as mj_jac's jacp.
-    fn point_jacobian<'py>(&mut self, py: Python<'py>, body: &str, point: PyReadonlyArrayDyn<'py, f64>, q: PyReadonlyArrayDyn<'py, f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn point_jacobian<'py>(
+        &mut self,
+        py: Python<'py>,
+        body: &str,
+        point: PyReadonlyArrayDyn<'py, f64>,
+        q: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let q = vec_of("q", &q, self.cassie.model.nq)?;
         let (b, p) = self.frame_point(body, &Self::point3(&point)?)?;
         dynamics::forward_kinematics(&self.cassie.model, &mut self.data, &q).map_err(state_err)?;
@@ -158,7 +185,14 @@ impl Dynamics {
     }
 
     /// J̇·v of `point` (in the frame of `body`): its world acceleration at zero v̇ (3,).
-    fn point_jdot_v<'py>(&mut self, py: Python<'py>, body: &str, point: PyReadonlyArrayDyn<'py, f64>, q: PyReadonlyArrayDyn<'py, f64>, v: PyReadonlyArrayDyn<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn point_jdot_v<'py>(
+        &mut self,
+        py: Python<'py>,
+        body: &str,
+        point: PyReadonlyArrayDyn<'py, f64>,
+        q: PyReadonlyArrayDyn<'py, f64>,
+        v: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = vec_of("q", &q, self.cassie.model.nq)?;
         let v = vec_of("v", &v, self.cassie.model.nv)?;
         let (b, p) = self.frame_point(body, &Self::point3(&point)?)?;
@@ -168,7 +202,11 @@ impl Dynamics {
     }
 
     /// Achilles-rod closures: (phi (2,) = rod length − 0.5012 m, J (2, nv)).
-    fn loop_closure<'py>(&mut self, py: Python<'py>, q: PyReadonlyArrayDyn<'py, f64>) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)> {
+    fn loop_closure<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)> {
         let q = vec_of("q", &q, self.cassie.model.nq)?;
         dynamics::forward_kinematics(&self.cassie.model, &mut self.data, &q).map_err(state_err)?;
         dynamics::distance_constraints(&self.cassie.model, &mut self.data).map_err(state_err)?;
@@ -176,7 +214,12 @@ impl Dynamics {
     }
 
     /// J̇_h·v of the achilles closures (2,).
-    fn loop_closure_jdot_v<'py>(&mut self, py: Python<'py>, q: PyReadonlyArrayDyn<'py, f64>, v: PyReadonlyArrayDyn<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn loop_closure_jdot_v<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: PyReadonlyArrayDyn<'py, f64>,
+        v: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = vec_of("q", &q, self.cassie.model.nq)?;
         let v = vec_of("v", &v, self.cassie.model.nv)?;
         dynamics::forward_kinematics_vel(&self.cassie.model, &mut self.data, &q, &v).map_err(state_err)?;
