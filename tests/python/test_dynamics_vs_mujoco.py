@@ -103,3 +103,32 @@ def test_crosscheck_catches_a_wrong_model(tmp_path, mj):
                  "point Jdot*v (cacc)", "rod Jdot*v", "passive (springs+dampers)"):
         assert rep.stats[name].passed, name
     assert not rep.passed
+
+
+def _cli(*args):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "cassie_control", *args], capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_cli_crosscheck_passes_and_prints_the_table():
+    r = _cli("crosscheck", "--states", "3", "--seed", "1")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "3 random states, seed 1" in r.stdout and "overall: PASS" in r.stdout
+    for name in crosscheck.QUANTITIES:
+        assert name in r.stdout
+
+
+def test_cli_crosscheck_exits_non_zero_on_a_wrong_model(tmp_path):
+    text = cassie_control.model_path("urdf").read_text()
+    bad = tmp_path / "heavy_pelvis.urdf"
+    bad.write_text(text.replace('<mass value="10.33"/>', '<mass value="10.331"/>'))
+    r = _cli("crosscheck", "--states", "2", "--urdf", str(bad))
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "FAIL" in r.stdout and "overall: FAIL" in r.stdout
+    r = _cli("crosscheck", "--states", "0")
+    assert r.returncode == 2
+    r = _cli("no_such_command")
+    assert r.returncode == 2 and "invalid choice" in r.stderr

@@ -1,8 +1,8 @@
 """Command line of cassie_control: ``python -m cassie_control <command> [options]``.
 
 Commands are registered in ``COMMANDS`` as ``name: (module, help)``; a command module provides
-``add_arguments(parser)`` and ``main(args) -> int`` (the exit status). Modules are imported
-only when their command runs, so a broken or slow command does not affect the others.
+``add_arguments(parser)`` and ``main(args) -> int`` (the exit status). Only the module of the
+command being run is imported, so a broken or slow command does not affect the others.
 To add a command (e.g. ``run``, ``trials``, ``bridge``), add one line to ``COMMANDS``.
 """
 
@@ -19,20 +19,23 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; the options of ``command`` (only) are added by importing its module."""
     parser = argparse.ArgumentParser(prog="python -m cassie_control",
                                      description="cassie_control: Cassie running controller tools")
     sub = parser.add_subparsers(dest="command", metavar="command", required=True)
     for name, (module, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_module=module)
-        mod = importlib.import_module(module)
-        mod.add_arguments(p)
+        if name == command:
+            importlib.import_module(module).add_arguments(p)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    args = build_parser(command).parse_args(argv)
     return int(importlib.import_module(args._module).main(args))
 
 

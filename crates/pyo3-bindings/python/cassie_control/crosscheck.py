@@ -308,13 +308,22 @@ def _mj_inverse_dynamics(m, d, a, res) -> np.ndarray:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--states", type=int, default=200, help="number of random states (default 200)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the numpy Generator (default 0)")
+    parser.add_argument("--urdf", default=None,
+                        help="load our dynamics from this URDF instead of the shipped model (MuJoCo keeps cassie.xml)")
 
 
 def main(args: argparse.Namespace) -> int:
     if args.states < 1:
         print("crosscheck: --states must be at least 1", file=sys.stderr)
         return 2
-    report = run(args.states, args.seed)
+    from . import Dynamics, ModelError
+
+    try:
+        dyn = Dynamics(args.urdf) if args.urdf else None
+    except ModelError as e:
+        print(f"crosscheck: {e}", file=sys.stderr)
+        return 2
+    report = run(args.states, args.seed, dyn=dyn)
     print(report.table())
     return 0 if report.passed else 1
 
