@@ -1,0 +1,33 @@
+//! Operational space control for Cassie: one QP per 1 kHz tick in Clarabel, with the
+//! impact-invariant projection of Yang & Posa (paper eq. 3–12).
+//!
+//! Data flow: `estimator` (state) → `fsm` (mode, α, references) → **osc** (torques) → motors.
+//! - [`objective`]: the tracking objectives (translational, rotational, joint, distance/SLIP).
+//! - [`projection`]: the impact-invariant projection of the velocity error.
+//! - [`qp`]: one fixed-structure Clarabel problem per contact mode, updated in place.
+//! - [`osc`]: condensation of the authors' QP and the per-tick update with its fallback.
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod objective;
+pub mod osc;
+pub mod projection;
+pub mod qp;
+pub mod settings;
+
+pub use error::{OscError, QpStatus};
+pub use objective::{ObjectiveKind, Reference, TrackingObjective};
+pub use osc::{Command, ObjectiveReport, Osc, OscInput, OscOutput, QpSolution};
+pub use qp::Stance;
+pub use settings::{FrictionModel, OscSettings, ProjectionSettings};
+
+/// Velocity dimension.
+pub const NV: usize = dynamics::cassie::NV;
+/// Number of motors.
+pub const NU: usize = dynamics::cassie::NU;
+/// Holonomic rows: 4 springs held rigid + 2 achilles rods.
+pub const NH: usize = 6;
+/// Largest QP: inputs + both feet's contact forces.
+pub const NX_MAX: usize = NU + 12;
+/// Capacity of stacked tracking rows.
+pub const NY_MAX: usize = 24;
