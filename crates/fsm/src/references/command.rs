@@ -1,0 +1,131 @@
+//! Command filter: rate limit, then first-order low-pass (controller-spec §1.7).
+
+use serde::Deserialize;
+
+use crate::error::{FsmError, non_negative, positive};
+
+/// A velocity command in the pelvis yaw frame.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Command {
+    /// Sagittal velocity (m/s).
+    pub vx: f64,
+    /// Lateral velocity (m/s).
+    pub vy: f64,
+    /// Yaw rate (rad/s).
+    pub yaw_rate: f64,
+}
+
+impl Command {
+    fn is_finite(&self) -> bool {
+        self.vx.is_finite() && self.vy.is_finite() && self.yaw_rate.is_finite()
+    }
+}
+
+/// Settings of [`CommandFilter`].
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CommandFilterSettings {
+    /// Largest rate of change of (vx, vy), per axis (m/s²). Default 0.5 (the prototype: a speed
+    /// step saturates the stance knee; a 0.5–1 m/s² ramp fixed it).
+    pub max_linear_accel: f64,
+    /// Largest rate of change of the yaw rate (rad/s²). Default 1.
+    pub max_yaw_accel: f64,
+    /// Low-pass time constant of (vx, vy) (s), α = dt/(dt + τ). Default 0.099: α = 0.01 at
+    /// dt = 1 ms, the authors' `target_vel_filter_alpha`.
+    pub lowpass_tau: f64,
+    /// Low-pass time constant of the yaw rate (s). Default 0 (unfiltered, as the authors).
+    pub yaw_lowpass_tau: f64,
+}
+
+impl Default for CommandFilterSettings {
+    fn default() -> Self {
+        Self { max_linear_accel: 0.5, max_yaw_accel: 1.0, lowpass_tau: 0.099, yaw_lowpass_tau: 0.0 }
+    }
+}
+
+impl CommandFilterSettings {
+    /// Check: accelerations > 0, time constants ≥ 0, all finite.
+    ///
+    /// # Errors
+    /// [`FsmError::InvalidSetting`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), FsmError> {
+        positive(self.max_linear_accel, "command.max_linear_accel")?;
+        positive(self.max_yaw_accel, "command.max_yaw_accel")?;
+        non_negative(self.lowpass_tau, "command.lowpass_tau")?;
+        non_negative(self.yaw_lowpass_tau, "command.yaw_lowpass_tau")
+    }
+}
+
+/// Rate-limits the command (per axis, |Δ| ≤ a_max·dt), then low-passes it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommandFilter {
+    settings: CommandFilterSettings,
+    limited: Command,
+    output: Command,
+}
+
+fn step_toward(from: f64, to: f64, max_step: f64) -> f64 {
+    from + (to - from).clamp(-max_step, max_step)
+}
+
+fn lowpass(y: f64, u: f64, dt: f64, tau: f64) -> f64 {
+    y + dt / (dt + tau) * (u - y)
+}
+
+impl CommandFilter {
+    /// A filter starting at zero command.
+    ///
+    /// # Errors
+    /// [`FsmError::InvalidSetting`] if `settings.validate()` fails.
+    pub fn new(settings: CommandFilterSettings) -> Result<Self, FsmError> {
+        settings.validate()?;
+        Ok(Self { settings, limited: Command::default(), output: Command::default() })
+    }
+
+    /// Set the filter state to `command` (no ramp).
+    ///
+    /// # Errors
+    /// [`FsmError::NonFiniteInput`]; the filter is unchanged.
+    pub fn reset(&mut self, command: &Command) -> Result<(), FsmError> {
+        if !command.is_finite() {
+            return Err(FsmError::NonFiniteInput("command"));
+        }
+        self.limited = *command;
+        self.output = *command;
+        Ok(())
+    }
+
+    /// The last filtered command.
+    #[must_use]
+    pub fn output(&self) -> Command {
+        self.output
+    }
+
+    /// Advance by `dt` (s) toward the raw `command`; returns the filtered command.
+    ///
+    /// # Errors
+    /// [`FsmError::InvalidTimeStep`] or [`FsmError::NonFiniteInput`]; the filter is unchanged
+    /// (hold [`CommandFilter::output`]).
+    pub fn update(&mut self, dt: f64, command: &Command) -> Result<Command, FsmError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(FsmError::InvalidTimeStep);
+        }
+        if !command.is_finite() {
+            return Err(FsmError::NonFiniteInput("command"));
+        }
+        let s = &self.settings;
+        let lin = s.max_linear_accel * dt;
+        self.limited = Command {
+            vx: step_toward(self.limited.vx, command.vx, lin),
+            vy: step_toward(self.limited.vy, command.vy, lin),
+            yaw_rate: step_toward(self.limited.yaw_rate, command.yaw_rate, s.max_yaw_accel * dt),
+        };
+        self.output = Command {
+            vx: lowpass(self.output.vx, self.limited.vx, dt, s.lowpass_tau),
+            vy: lowpass(self.output.vy, self.limited.vy, dt, s.lowpass_tau),
+            yaw_rate: lowpass(self.output.yaw_rate, self.limited.yaw_rate, dt, s.yaw_lowpass_tau),
+        };
+        Ok(self.output)
+    }
+}
