@@ -8,6 +8,7 @@
 //! - [`osc`]: condensation of the authors' QP and the per-tick update with its fallback.
 #![warn(missing_docs)]
 
+pub mod cassie_objectives;
 pub mod error;
 pub mod objective;
 pub mod osc;
