@@ -95,7 +95,7 @@ pub struct FsmOutput {
     pub blend: ImpactBlend,
 }
 
-/// Time-based running gait clock, LS → LF → RS → RF (paper §V; controller-spec §1.2).
+/// Time-based running gait clock, LS → LF → RS → RF (paper Table I timing; controller-spec §1.2).
 ///
 /// * Fixed timing (default, the paper's): the mode is a pure function of t, computed from the
 ///   stride count and the offsets in the stride, never by accumulating steps, so it does not drift
