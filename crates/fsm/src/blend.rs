@@ -1,4 +1,5 @@
-//! The impact blend α(t) ∈ [0, 1] of the impact-invariant projection (controller-spec §3): α weighs the velocity correction v_proj = α·M⁻¹J_λᵀλ near an impact at t_i.
+//! The impact blend α(t) ∈ [0, 1] of the impact-invariant projection (controller-spec §3):
+//! α weighs the velocity correction v_proj = α·M⁻¹J_λᵀλ near an impact at t_i.
 
 use crate::settings::{BlendSettings, BlendShape};
 

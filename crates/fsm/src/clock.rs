@@ -189,8 +189,7 @@ impl Fsm {
             return Err(FsmError::BeforeStart { t, start: self.settings.start_time });
         }
         self.last_t = t;
-        let (mode, starts) =
-            if self.settings.variable_timing { self.advance_variable(t, input) } else { self.fixed_schedule(t) };
+        let (mode, starts) = if self.settings.variable_timing { self.advance_variable(t, input) } else { self.fixed_schedule(t) };
         let out = self.output(t, mode, &starts);
         self.last = Some(out);
         Ok(out)

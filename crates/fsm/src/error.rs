@@ -54,29 +54,17 @@ pub enum FsmError {
 
 /// Check that `value` is finite and strictly positive.
 pub(crate) fn positive(value: f64, field: &'static str) -> Result<(), FsmError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(FsmError::InvalidSetting { field, reason: "must be finite and > 0" })
-    }
+    if value.is_finite() && value > 0.0 { Ok(()) } else { Err(FsmError::InvalidSetting { field, reason: "must be finite and > 0" }) }
 }
 
 /// Check that `value` is finite and ≥ 0.
 pub(crate) fn non_negative(value: f64, field: &'static str) -> Result<(), FsmError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(FsmError::InvalidSetting { field, reason: "must be finite and >= 0" })
-    }
+    if value.is_finite() && value >= 0.0 { Ok(()) } else { Err(FsmError::InvalidSetting { field, reason: "must be finite and >= 0" }) }
 }
 
 /// Check that `value` is finite.
 pub(crate) fn finite(value: f64, field: &'static str) -> Result<(), FsmError> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(FsmError::InvalidSetting { field, reason: "must be finite" })
-    }
+    if value.is_finite() { Ok(()) } else { Err(FsmError::InvalidSetting { field, reason: "must be finite" }) }
 }
 
 /// Check that `[lo, hi]` is a finite, non-empty interval.

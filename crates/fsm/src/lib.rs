@@ -46,9 +46,8 @@ pub use clock::{Fsm, FsmOutput, GaitInput, GaitTiming, ImpactBlend, MAX_SWITCHES
 pub use error::FsmError;
 pub use mode::{Mode, Side};
 pub use references::{
-    Command, CommandFilter, CommandFilterSettings, HeadingReference, HeadingSettings, HeadingTarget,
-    RaibertSettings, ReferenceSettings, SlipSettings, SlipTargetKind, SwingEndCondition, SwingSample,
-    SwingSettings, SwingTrajectory, clamp_footstep, raibert_footstep, slip_length_target, slip_pelvis_target,
-    toe_target, yaw_of,
+    Command, CommandFilter, CommandFilterSettings, HeadingReference, HeadingSettings, HeadingTarget, RaibertSettings, ReferenceSettings,
+    SlipSettings, SlipTargetKind, SwingEndCondition, SwingSample, SwingSettings, SwingTrajectory, clamp_footstep, raibert_footstep,
+    slip_length_target, slip_pelvis_target, toe_target, yaw_of,
 };
 pub use settings::{BlendSettings, BlendShape, FsmSettings, GaitSettings};

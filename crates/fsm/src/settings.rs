@@ -131,10 +131,7 @@ impl GaitSettings {
         finite(self.start_time, "start_time")?;
         positive(self.rest_length, "rest_length")?;
         positive(self.gravity, "gravity")?;
-        for (v, field) in [
-            (self.stance_scale_limit, "stance_scale_limit"),
-            (self.flight_scale_limit, "flight_scale_limit"),
-        ] {
+        for (v, field) in [(self.stance_scale_limit, "stance_scale_limit"), (self.flight_scale_limit, "flight_scale_limit")] {
             if !(v.is_finite() && (0.0..1.0).contains(&v)) {
                 return Err(FsmError::InvalidSetting { field, reason: "must be in [0, 1)" });
             }

@@ -7,9 +7,8 @@ use std::hint::black_box;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use fsm::{
-    Command, CommandFilter, CommandFilterSettings, Fsm, GaitInput, GaitSettings, HeadingReference, HeadingSettings,
-    RaibertSettings, SlipSettings, SwingSettings, SwingTrajectory, alpha_at, raibert_footstep, slip_length_target,
-    slip_pelvis_target, toe_target,
+    Command, CommandFilter, CommandFilterSettings, Fsm, GaitInput, GaitSettings, HeadingReference, HeadingSettings, RaibertSettings,
+    SlipSettings, SwingSettings, SwingTrajectory, alpha_at, raibert_footstep, slip_length_target, slip_pelvis_target, toe_target,
 };
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 

@@ -2,9 +2,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use fsm::{
-    Command, CommandFilter, CommandFilterSettings, FsmError, HeadingReference, HeadingSettings, RaibertSettings,
-    Side, SlipSettings, SwingEndCondition, SwingSettings, SwingTrajectory, raibert_footstep, slip_length_target,
-    slip_pelvis_target, toe_target,
+    Command, CommandFilter, CommandFilterSettings, FsmError, HeadingReference, HeadingSettings, RaibertSettings, Side, SlipSettings,
+    SwingEndCondition, SwingSettings, SwingTrajectory, raibert_footstep, slip_length_target, slip_pelvis_target, toe_target,
 };
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 
@@ -157,10 +156,7 @@ fn swing_is_clamped_outside_and_rejects_bad_input() {
     }
     assert!(traj.sample(f64::NAN).position.x.is_nan());
     let k = [Vector3::zeros(); 3];
-    assert!(matches!(
-        SwingTrajectory::new([1.0, 1.0, 1.0], k, SwingEndCondition::NotAKnot),
-        Err(FsmError::EmptySwingInterval { .. })
-    ));
+    assert!(matches!(SwingTrajectory::new([1.0, 1.0, 1.0], k, SwingEndCondition::NotAKnot), Err(FsmError::EmptySwingInterval { .. })));
     let mut bad = k;
     bad[1].y = f64::NAN;
     assert!(SwingTrajectory::new([0.0, 0.5, 1.0], bad, SwingEndCondition::Natural).is_err());

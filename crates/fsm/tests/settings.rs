@@ -1,10 +1,7 @@
 //! Settings: defaults, TOML loading, validate() errors.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use fsm::{
-    BlendShape, Fsm, FsmError, FsmSettings, GaitSettings, Mode, RaibertSettings, SlipTargetKind, SwingEndCondition,
-    SwingSettings,
-};
+use fsm::{BlendShape, Fsm, FsmError, FsmSettings, GaitSettings, Mode, RaibertSettings, SlipTargetKind, SwingEndCondition, SwingSettings};
 
 #[test]
 fn defaults_are_the_papers() {
