@@ -527,3 +527,10 @@ impl Model {
         q
     }
 }
+
+impl TryFrom<&urdf_rs::Robot> for Model {
+    type Error = ModelBuildError;
+    fn try_from(robot: &urdf_rs::Robot) -> Result<Model, ModelBuildError> {
+        Model::from_urdf(robot)
+    }
+}

@@ -25,9 +25,7 @@ fn benches(c: &mut Criterion) {
     let accel = Vector3::new(0.1, -0.05, 9.81);
     let dt = 0.0005;
     let (mut ekf, feet) = fixture();
-    c.bench_function("propagate", |b| {
-        b.iter(|| black_box(ekf.propagate(black_box(&gyro), black_box(&accel), black_box(dt))))
-    });
+    c.bench_function("propagate", |b| b.iter(|| black_box(ekf.propagate(black_box(&gyro), black_box(&accel), black_box(dt)))));
     let (mut ekf, feet2) = (fixture().0, feet);
     c.bench_function("propagate_correct_2_contacts", |b| {
         b.iter(|| {

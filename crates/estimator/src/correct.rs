@@ -14,7 +14,6 @@ use crate::Iekf;
 use crate::error::{EkfStatus, MeasurementFault};
 use crate::state::{CONTACT, Covariance, DIM, ErrorVector, ImuState, MAX_CONTACTS, POS};
 
-
 /// One foot's leg-kinematics input to [`Iekf::correct`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactMeasurement {
@@ -28,7 +27,8 @@ pub struct ContactMeasurement {
 
 impl ContactMeasurement {
     /// A foot not in contact (its position and covariance are ignored).
-    pub const NONE: Self = Self { in_contact: false, p_rel: Vector3::new(0.0, 0.0, 0.0), cov: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) };
+    pub const NONE: Self =
+        Self { in_contact: false, p_rel: Vector3::new(0.0, 0.0, 0.0), cov: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) };
 
     fn check(&self, foot: usize, max_dist: f64) -> Result<(), MeasurementFault> {
         if !self.p_rel.iter().all(|x| x.is_finite()) {

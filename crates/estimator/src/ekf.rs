@@ -41,11 +41,9 @@ impl Iekf {
     /// A filter at the identity pose (IMU at the world origin, at rest), with P = P0.
     pub fn new(settings: EkfSettings) -> Result<Self, EstimatorError> {
         settings.validate()?;
-        let q_pi = unit_quaternion_wxyz(settings.imu_rotation_in_pelvis).map_err(|_| {
-            EstimatorError::InvalidSetting {
-                field: "imu_rotation_in_pelvis",
-                reason: "must be a unit quaternion (w, x, y, z)",
-            }
+        let q_pi = unit_quaternion_wxyz(settings.imu_rotation_in_pelvis).map_err(|_| EstimatorError::InvalidSetting {
+            field: "imu_rotation_in_pelvis",
+            reason: "must be a unit quaternion (w, x, y, z)",
         })?;
         let sq = |x: f64| x * x;
         let noise = NoiseVariances {
@@ -74,13 +72,9 @@ impl Iekf {
     pub fn initial_covariance(&self) -> Covariance {
         let s = &self.settings;
         let mut p = Covariance::zeros();
-        for (start, var) in [
-            (ROT, s.p0_rotation),
-            (VEL, s.p0_velocity),
-            (POS, s.p0_position),
-            (GYRO_BIAS, s.p0_gyro_bias),
-            (ACCEL_BIAS, s.p0_accel_bias),
-        ] {
+        for (start, var) in
+            [(ROT, s.p0_rotation), (VEL, s.p0_velocity), (POS, s.p0_position), (GYRO_BIAS, s.p0_gyro_bias), (ACCEL_BIAS, s.p0_accel_bias)]
+        {
             for k in start..start + 3 {
                 p[(k, k)] = var;
             }

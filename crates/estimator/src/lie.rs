@@ -20,11 +20,8 @@ pub fn so3_exp(phi: &Vector3<f64>) -> Matrix3<f64> {
     let theta2 = phi.norm_squared();
     let theta = theta2.sqrt();
     let k = skew(phi);
-    let (a, b) = if theta < SMALL_ANGLE {
-        (1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0)
-    } else {
-        (theta.sin() / theta, (1.0 - theta.cos()) / theta2)
-    };
+    let (a, b) =
+        if theta < SMALL_ANGLE { (1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0) } else { (theta.sin() / theta, (1.0 - theta.cos()) / theta2) };
     Matrix3::identity() + k * a + k * k * b
 }
 
@@ -36,10 +33,7 @@ pub fn so3_left_jacobian(phi: &Vector3<f64>) -> Matrix3<f64> {
     let (a, b) = if theta < SMALL_ANGLE {
         (0.5 - theta2 / 24.0, 1.0 / 6.0 - theta2 / 120.0)
     } else {
-        (
-            (1.0 - theta.cos()) / theta2,
-            (theta - theta.sin()) / (theta2 * theta),
-        )
+        ((1.0 - theta.cos()) / theta2, (theta - theta.sin()) / (theta2 * theta))
     };
     Matrix3::identity() + k * a + k * k * b
 }
@@ -65,9 +59,5 @@ pub fn so3_log(r: &Matrix3<f64>) -> Vector3<f64> {
     let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
     let (w, v) = if q.w < 0.0 { (-q.w, -q.imag()) } else { (q.w, q.imag()) };
     let n = v.norm();
-    if n < 1e-12 {
-        v * (2.0 / w)
-    } else {
-        v * (2.0 * n.atan2(w) / n)
-    }
+    if n < 1e-12 { v * (2.0 / w) } else { v * (2.0 * n.atan2(w) / n) }
 }

@@ -57,11 +57,7 @@ impl Iekf {
     /// `EkfSettings::output_bias_corrected_gyro`.
     pub fn pelvis_state(&self) -> PelvisState {
         let x = &self.state;
-        let w_imu = if self.settings.output_bias_corrected_gyro {
-            self.last_gyro - x.gyro_bias
-        } else {
-            self.last_gyro
-        };
+        let w_imu = if self.settings.output_bias_corrected_gyro { self.last_gyro - x.gyro_bias } else { self.last_gyro };
         let r_wp = x.rotation * self.imu_rot_in_pelvis.transpose();
         let lever = r_wp * self.imu_in_pelvis; // pelvis → IMU, world frame
         let w_world = x.rotation * w_imu;
@@ -101,11 +97,7 @@ impl Iekf {
         let status = self.reset([qi.w, qi.i, qi.j, qi.k], position, velocity);
         if status == EkfStatus::Ok {
             let w_imu = self.imu_rot_in_pelvis.transpose() * pelvis.angular_velocity;
-            self.last_gyro = if self.settings.output_bias_corrected_gyro {
-                w_imu + self.state.gyro_bias
-            } else {
-                w_imu
-            };
+            self.last_gyro = if self.settings.output_bias_corrected_gyro { w_imu + self.state.gyro_bias } else { w_imu };
         }
         status
     }

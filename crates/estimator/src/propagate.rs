@@ -121,13 +121,7 @@ fn add_process_noise(p: &mut Covariance, x: &ImuState, q: &NoiseVariances, dt: f
 
 /// Covariance after one step: `Φ (P + Q̄ dt) Φᵀ`, symmetrised. `x` is the estimate at the
 /// start of the step.
-pub(crate) fn propagate_covariance(
-    p: &Covariance,
-    x: &ImuState,
-    g: &Vector3<f64>,
-    q: &NoiseVariances,
-    dt: f64,
-) -> Covariance {
+pub(crate) fn propagate_covariance(p: &Covariance, x: &ImuState, g: &Vector3<f64>, q: &NoiseVariances, dt: f64) -> Covariance {
     let f = PhiFactors::new(x, g, dt);
     let mut m = *p;
     add_process_noise(&mut m, x, q, dt);

@@ -40,13 +40,7 @@ pub struct ContactSettings {
 
 impl Default for ContactSettings {
     fn default() -> Self {
-        Self {
-            knee_threshold: -0.015,
-            heel_threshold: -0.01,
-            release_margin: 0.0,
-            min_dwell_ticks: 0,
-            fusion: ContactFusion::SensedOnly,
-        }
+        Self { knee_threshold: -0.015, heel_threshold: -0.01, release_margin: 0.0, min_dwell_ticks: 0, fusion: ContactFusion::SensedOnly }
     }
 }
 
@@ -123,11 +117,7 @@ impl Default for EkfSettings {
 }
 
 fn check(ok: bool, field: &'static str, reason: &'static str) -> Result<(), EstimatorError> {
-    if ok {
-        Ok(())
-    } else {
-        Err(EstimatorError::InvalidSetting { field, reason })
-    }
+    if ok { Ok(()) } else { Err(EstimatorError::InvalidSetting { field, reason }) }
 }
 
 impl EkfSettings {
@@ -164,11 +154,7 @@ impl EkfSettings {
         check(pos(self.max_gyro), "max_gyro", "must be finite and > 0")?;
         check(pos(self.max_accel), "max_accel", "must be finite and > 0")?;
         check(pos(self.max_contact_distance), "max_contact_distance", "must be finite and > 0")?;
-        check(
-            self.imu_position_in_pelvis.iter().all(|x| x.is_finite()),
-            "imu_position_in_pelvis",
-            "must be finite",
-        )?;
+        check(self.imu_position_in_pelvis.iter().all(|x| x.is_finite()), "imu_position_in_pelvis", "must be finite")?;
         let q = &self.imu_rotation_in_pelvis;
         let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
         check((n - 1.0).abs() < 1e-6, "imu_rotation_in_pelvis", "must be a unit quaternion (w, x, y, z)")?;
@@ -181,10 +167,6 @@ impl ContactSettings {
     pub fn validate(&self) -> Result<(), EstimatorError> {
         check(self.knee_threshold.is_finite(), "contact.knee_threshold", "must be finite")?;
         check(self.heel_threshold.is_finite(), "contact.heel_threshold", "must be finite")?;
-        check(
-            self.release_margin.is_finite() && self.release_margin >= 0.0,
-            "contact.release_margin",
-            "must be finite and >= 0",
-        )
+        check(self.release_margin.is_finite() && self.release_margin >= 0.0, "contact.release_margin", "must be finite and >= 0")
     }
 }

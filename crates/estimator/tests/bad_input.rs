@@ -4,7 +4,7 @@
 mod common;
 
 use common::fingerprint;
-use estimator::{ContactMeasurement, DtFault, EkfSettings, EkfStatus, ImuFault, Iekf, MeasurementFault, PoseFault};
+use estimator::{ContactMeasurement, DtFault, EkfSettings, EkfStatus, Iekf, ImuFault, MeasurementFault, PoseFault};
 use nalgebra::{Matrix3, Vector3};
 
 fn running_filter() -> Iekf {

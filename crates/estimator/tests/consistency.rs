@@ -7,7 +7,7 @@
 mod common;
 
 use common::truth_step;
-use estimator::{ContactMeasurement, Covariance, EkfSettings, EkfStatus, ErrorVector, ImuState, Iekf};
+use estimator::{ContactMeasurement, Covariance, EkfSettings, EkfStatus, ErrorVector, Iekf, ImuState};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -69,7 +69,11 @@ fn run(seed: u64, s: &EkfSettings) -> [f64; CHECKS.len()] {
         }
         let feet_m = [0, 1].map(|i| {
             let n = Vector3::from_fn(|r, _| meas_std[r] * rng.sample::<f64, _>(StandardNormal));
-            ContactMeasurement { in_contact: true, p_rel: truth.rotation.transpose() * (truth.contacts[i] - truth.position) + n, cov: meas_cov }
+            ContactMeasurement {
+                in_contact: true,
+                p_rel: truth.rotation.transpose() * (truth.contacts[i] - truth.position) + n,
+                cov: meas_cov,
+            }
         });
         assert_eq!(ekf.correct(&feet_m), EkfStatus::Ok);
         if let Some(j) = CHECKS.iter().position(|&c| c == k) {

@@ -7,7 +7,7 @@ mod common;
 use common::{sample_covariance, sample_state, truth_step};
 use estimator::state::{ACCEL_BIAS, CONTACT, GYRO_BIAS, POS, ROT, VEL};
 use estimator::{Covariance, EkfSettings, EkfStatus, ErrorVector, Iekf, error_dynamics_matrix, lie::skew, transition_matrix};
-use nalgebra::{Vector3, DMatrix};
+use nalgebra::{DMatrix, Vector3};
 
 fn g() -> Vector3<f64> {
     Vector3::new(0.0, 0.0, -9.81)
@@ -22,7 +22,8 @@ fn error_dynamics_are_state_independent_except_bias_columns() {
     assert_eq!(a1.fixed_view::<15, 15>(0, 0), a2.fixed_view::<15, 15>(0, 0));
     assert_eq!(a1.fixed_view::<3, 3>(VEL, ROT), skew(&g()));
     // Which 3×3 blocks differ between the two estimates: exactly these five.
-    let expected = [(ROT, GYRO_BIAS), (VEL, GYRO_BIAS), (VEL, ACCEL_BIAS), (POS, GYRO_BIAS), (CONTACT[0], GYRO_BIAS), (CONTACT[1], GYRO_BIAS)];
+    let expected =
+        [(ROT, GYRO_BIAS), (VEL, GYRO_BIAS), (VEL, ACCEL_BIAS), (POS, GYRO_BIAS), (CONTACT[0], GYRO_BIAS), (CONTACT[1], GYRO_BIAS)];
     for bi in 0..7 {
         for bj in 0..7 {
             let (r, c) = (3 * bi, 3 * bj);

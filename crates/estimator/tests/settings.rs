@@ -70,7 +70,14 @@ fn contact_detector_and_or_hysteresis_dwell() {
 
 #[test]
 fn pelvis_output_round_trips_and_uses_lever_arm() {
-    let s = EkfSettings { imu_rotation_in_pelvis: { let q = UnitQuaternion::from_euler_angles(0.0, 0.1, 0.0); let c = q.quaternion(); [c.w, c.i, c.j, c.k] }, ..EkfSettings::default() };
+    let s = EkfSettings {
+        imu_rotation_in_pelvis: {
+            let q = UnitQuaternion::from_euler_angles(0.0, 0.1, 0.0);
+            let c = q.quaternion();
+            [c.w, c.i, c.j, c.k]
+        },
+        ..EkfSettings::default()
+    };
     let mut ekf = Iekf::new(s).unwrap();
     let pelvis = PelvisState {
         position: Vector3::new(1.0, 2.0, 0.9),

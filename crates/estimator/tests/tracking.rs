@@ -112,7 +112,12 @@ fn converges_from_initial_error() {
     e[15] = -0.002;
     let (err1, tilt1, vb1) = run_discrete(&e, 2_000);
     let (err20, tilt20, vb20) = run_discrete(&e, 40_000);
-    eprintln!("from initial error: at 1 s tilt {tilt1:.2e} rad, body vel {vb1:.2e} m/s; at 20 s tilt {tilt20:.2e} rad, body vel {vb20:.2e} m/s, |b_a err| {:.2e}, max |error| {:.2e} (1 s: {:.2e})", err20.fixed_rows::<3>(18).norm(), err20.amax(), err1.amax());
+    eprintln!(
+        "from initial error: at 1 s tilt {tilt1:.2e} rad, body vel {vb1:.2e} m/s; at 20 s tilt {tilt20:.2e} rad, body vel {vb20:.2e} m/s, |b_a err| {:.2e}, max |error| {:.2e} (1 s: {:.2e})",
+        err20.fixed_rows::<3>(18).norm(),
+        err20.amax(),
+        err1.amax()
+    );
     assert!(vb1 < 0.02 && vb20 < 3e-3 && tilt20 < 1e-3 && tilt20 < tilt1);
     assert!(err20.amax() < 0.02);
 }

@@ -48,7 +48,8 @@ fn mask(modes: &[usize]) -> [bool; 4] {
 pub fn running_objectives(cassie: &Cassie) -> Result<Vec<TrackingObjective>, OscError> {
     let model = &cassie.model;
     let body = |n: &str| model.body_index(n).ok_or_else(|| OscError::Objective { name: n.to_string(), reason: "no such body".into() });
-    let vidx = |n: &str| model.joint_velocity_index(n).ok_or_else(|| OscError::Objective { name: n.to_string(), reason: "no such joint".into() });
+    let vidx =
+        |n: &str| model.joint_velocity_index(n).ok_or_else(|| OscError::Objective { name: n.to_string(), reason: "no such joint".into() });
     let (pelvis, toe_l, toe_r) = (body("pelvis")?, body("toe_left")?, body("toe_right")?);
     let o = Vector3::zeros();
     let v = Vector3::new;
@@ -63,12 +64,47 @@ pub fn running_objectives(cassie: &Cassie) -> Result<Vec<TrackingObjective>, Osc
     Ok(vec![
         obj("pelvis_trans_left_stance", rel(pelvis, toe_l), pelvis_kp, pelvis_kd, pelvis_w, mask(&[LS])),
         obj("pelvis_trans_right_stance", rel(pelvis, toe_r), pelvis_kp, pelvis_kd, pelvis_w, mask(&[RS])),
-        obj("pelvis_rot", ObjectiveKind::Rotational { body: pelvis }, v(150.0, 200.0, 0.0), v(10.0, 10.0, 5.0), v(10.0, 5.0, 1.0), mask(&[LS, LF, RS, RF])),
+        obj(
+            "pelvis_rot",
+            ObjectiveKind::Rotational { body: pelvis },
+            v(150.0, 200.0, 0.0),
+            v(10.0, 10.0, 5.0),
+            v(10.0, 5.0, 1.0),
+            mask(&[LS, LF, RS, RF]),
+        ),
         obj("left_foot", rel(toe_l, pelvis), foot_kp, foot_kd, foot_w, mask(&[RS, LF, RF])),
         obj("right_foot", rel(toe_r, pelvis), foot_kp, foot_kd, foot_w, mask(&[LS, LF, RF])),
-        obj("left_toe", ObjectiveKind::Joint { v_index: vidx("toe_left")? }, v(1500.0, 0.0, 0.0), v(10.0, 0.0, 0.0), v(0.01, 0.0, 0.0), mask(&[RS, LF, RF])),
-        obj("right_toe", ObjectiveKind::Joint { v_index: vidx("toe_right")? }, v(1500.0, 0.0, 0.0), v(10.0, 0.0, 0.0), v(0.01, 0.0, 0.0), mask(&[LS, LF, RF])),
-        obj("hip_yaw_left", ObjectiveKind::Joint { v_index: vidx("hip_yaw_left")? }, v(100.0, 0.0, 0.0), v(7.0, 0.0, 0.0), v(2.5, 0.0, 0.0), mask(&[LS, LF, RS, RF])),
-        obj("hip_yaw_right", ObjectiveKind::Joint { v_index: vidx("hip_yaw_right")? }, v(100.0, 0.0, 0.0), v(7.0, 0.0, 0.0), v(2.5, 0.0, 0.0), mask(&[LS, LF, RS, RF])),
+        obj(
+            "left_toe",
+            ObjectiveKind::Joint { v_index: vidx("toe_left")? },
+            v(1500.0, 0.0, 0.0),
+            v(10.0, 0.0, 0.0),
+            v(0.01, 0.0, 0.0),
+            mask(&[RS, LF, RF]),
+        ),
+        obj(
+            "right_toe",
+            ObjectiveKind::Joint { v_index: vidx("toe_right")? },
+            v(1500.0, 0.0, 0.0),
+            v(10.0, 0.0, 0.0),
+            v(0.01, 0.0, 0.0),
+            mask(&[LS, LF, RF]),
+        ),
+        obj(
+            "hip_yaw_left",
+            ObjectiveKind::Joint { v_index: vidx("hip_yaw_left")? },
+            v(100.0, 0.0, 0.0),
+            v(7.0, 0.0, 0.0),
+            v(2.5, 0.0, 0.0),
+            mask(&[LS, LF, RS, RF]),
+        ),
+        obj(
+            "hip_yaw_right",
+            ObjectiveKind::Joint { v_index: vidx("hip_yaw_right")? },
+            v(100.0, 0.0, 0.0),
+            v(7.0, 0.0, 0.0),
+            v(2.5, 0.0, 0.0),
+            mask(&[LS, LF, RS, RF]),
+        ),
     ])
 }

@@ -6,7 +6,7 @@
 //! Δv = G λ_c with G = (I − M⁻¹J_hᵀ(J_h M⁻¹J_hᵀ)⁻¹J_h) M⁻¹J_cᵀ: the holonomic rows are eliminated
 //! exactly instead of being stacked into J_λ. The projection finds the impulse that best explains
 //! the stacked velocity error e = ẏ_des − ẏ of the projected objectives,
-//! λ* = argmin ‖J_y G λ − e‖ (pseudo-inverse by SVD), and the controller uses the error
+//! λ* = argmin ‖J_y G λ − e‖ (minimum-norm pseudo-inverse), and the controller uses the error
 //! e − α J_y G λ* (eq. 11), i.e. the velocity correction v_proj = α G λ* (eq. 12 blends by α).
 
 use nalgebra::{SMatrix, SVector};
@@ -41,20 +41,27 @@ impl Projection {
         if !self.a.iter().chain(self.e.iter()).all(|x| x.is_finite()) || !alpha.is_finite() {
             return false;
         }
-        // Least squares through the 6 × 6 normal matrix's eigen-decomposition would square the
-        // condition number; SVD of the tall matrix does not.
-        let svd = self.a.svd(true, true);
-        let smax = svd.singular_values.max();
-        if smax <= 0.0 {
+        // Minimum-norm least squares by the eigen-decomposition of the 6 × 6 normal matrix
+        // AᵀA = V diag(σ²) Vᵀ: λ = Σ_{σ_i > tol σ_max} v_i v_iᵀ Aᵀe / σ_i². A has rank 5 for a line
+        // foot (the internal force between its two points moves nothing), so the cut is needed.
+        let ata = self.a.transpose() * self.a;
+        let ate = self.a.transpose() * self.e;
+        let eig = ata.symmetric_eigen();
+        let smax2 = eig.eigenvalues.max();
+        if smax2 <= 0.0 {
             return true;
         }
-        match svd.solve(&self.e, rank_tol * smax) {
-            Ok(l) => {
-                self.impulse = l;
-                self.correction = g * l * alpha;
-                true
+        let cut = (rank_tol * rank_tol) * smax2;
+        let mut l = SVector::<f64, 6>::zeros();
+        for i in 0..6 {
+            let s2 = eig.eigenvalues[i];
+            if s2 > cut {
+                let vi = eig.eigenvectors.column(i);
+                l += vi * (vi.dot(&ate) / s2);
             }
-            Err(_) => false,
         }
+        self.impulse = l;
+        self.correction = g * l * alpha;
+        true
     }
 }

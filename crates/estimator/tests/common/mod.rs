@@ -1,7 +1,7 @@
 //! Shared fixtures for the estimator's integration tests.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
-use estimator::{ContactMeasurement, Covariance, ImuState, Iekf, lie};
+use estimator::{ContactMeasurement, Covariance, Iekf, ImuState, lie};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 /// ZYX Euler angles (roll φ, pitch θ, yaw ψ) → R = Rz(ψ) Ry(θ) Rx(φ).
@@ -13,11 +13,7 @@ pub fn rot_zyx(e: &Vector3<f64>) -> Matrix3<f64> {
 pub fn body_rate_zyx(e: &Vector3<f64>, de: &Vector3<f64>) -> Vector3<f64> {
     let (sphi, cphi) = e.x.sin_cos();
     let (sth, cth) = e.y.sin_cos();
-    Vector3::new(
-        de.x - de.z * sth,
-        de.y * cphi + de.z * cth * sphi,
-        -de.y * sphi + de.z * cth * cphi,
-    )
+    Vector3::new(de.x - de.z * sth, de.y * cphi + de.z * cth * sphi, -de.y * sphi + de.z * cth * cphi)
 }
 
 /// An analytic sinusoidal trajectory of the IMU: position, velocity, acceleration (world),
@@ -47,11 +43,7 @@ impl Sinusoid {
         let amp = Vector3::new(0.1, 0.15, 0.4);
         let w = Vector3::new(1.3, 0.9, 0.5);
         let e = Vector3::new(amp.x * (w.x * t).sin(), amp.y * (w.y * t).sin(), amp.z * (w.z * t).sin());
-        let de = Vector3::new(
-            amp.x * w.x * (w.x * t).cos(),
-            amp.y * w.y * (w.y * t).cos(),
-            amp.z * w.z * (w.z * t).cos(),
-        );
+        let de = Vector3::new(amp.x * w.x * (w.x * t).cos(), amp.y * w.y * (w.y * t).cos(), amp.z * w.z * (w.z * t).cos());
         (e, de)
     }
 
@@ -97,10 +89,7 @@ pub fn sample_state(seed: f64) -> ImuState {
         Vector3::new(1.0 + seed, -2.0, 0.9 * seed),
         Vector3::new(0.5, -0.3 * seed, 0.2),
     );
-    x.contacts = [
-        x.position + Vector3::new(0.1, 0.13 + 0.1 * seed, -0.9),
-        x.position + Vector3::new(-0.1, -0.13, -0.85 + 0.05 * seed),
-    ];
+    x.contacts = [x.position + Vector3::new(0.1, 0.13 + 0.1 * seed, -0.9), x.position + Vector3::new(-0.1, -0.13, -0.85 + 0.05 * seed)];
     x.active = [true, true];
     x.gyro_bias = Vector3::new(0.01, -0.02, 0.005 * seed);
     x.accel_bias = Vector3::new(-0.05, 0.03 * seed, 0.1);

@@ -48,7 +48,15 @@ pub fn references(rng: &mut ChaCha8Rng) -> Vec<Reference> {
 
 pub const MODES: [(usize, Stance); 4] = [(0, Stance::Left), (1, Stance::Flight), (2, Stance::Right), (3, Stance::Flight)];
 
-pub fn input<'a>(q: &'a [f64], v: &'a [f64], refs: &'a [Reference], mode: usize, stance: Stance, alpha: f64, impact_foot: Option<usize>) -> OscInput<'a> {
+pub fn input<'a>(
+    q: &'a [f64],
+    v: &'a [f64],
+    refs: &'a [Reference],
+    mode: usize,
+    stance: Stance,
+    alpha: f64,
+    impact_foot: Option<usize>,
+) -> OscInput<'a> {
     OscInput { q, v, mode, stance, references: refs, alpha, impact_foot, dt: 1e-3 }
 }
 
