@@ -1,9 +1,5 @@
 //! The algorithms never allocate: a counting global allocator around 10,000 calls of each.
-#![allow(unsafe_code)] // a global allocator is unsafe by definition
 mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use dynamics::{
     Data, compute_all_terms, crba, distance_constraints, frame_jacobian, gravity, nonlinear_effects, passive_forces, point_jacobian,
@@ -11,30 +7,8 @@ use dynamics::{
 };
 use nalgebra::SMatrix;
 
-struct Counting;
-static ARMED: AtomicBool = AtomicBool::new(false);
-static COUNT: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_counter::CountingAllocator = alloc_counter::CountingAllocator;
 
 #[test]
 fn no_algorithm_allocates() {
@@ -47,8 +21,8 @@ fn no_algorithm_allocates() {
     let mut j3 = SMatrix::<f64, 3, 22>::zeros();
     let mut j6 = SMatrix::<f64, 6, 22>::zeros();
     let mut sink = 0.0;
-    COUNT.store(0, Ordering::SeqCst);
-    ARMED.store(true, Ordering::SeqCst);
+    alloc_counter::reset();
+    alloc_counter::arm();
     for i in 0..10_000 {
         let (q, v) = &states[i % states.len()];
         sink += crba(model, &mut data, q).map(|m| m[(0, 0)]).unwrap_or(0.0);
@@ -68,8 +42,8 @@ fn no_algorithm_allocates() {
         }
         sink += j3[(0, 0)] + j6[(0, 0)];
     }
-    ARMED.store(false, Ordering::SeqCst);
-    let n = COUNT.load(Ordering::SeqCst);
+    alloc_counter::disarm();
+    let n = alloc_counter::count();
     assert!(sink.is_finite());
     assert_eq!(n, 0, "{n} heap allocations in 10,000 iterations");
 }

@@ -1,41 +1,12 @@
 //! Test 5: zero heap allocations in 10 000 propagate + correct calls with touchdowns and liftoffs.
 //! A counting global allocator (the only test in this binary, so no other test allocates).
-#![allow(unsafe_code, clippy::unwrap_used, clippy::expect_used)]
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use estimator::{ContactDetector, ContactMeasurement, ContactSettings, EkfSettings, EkfStatus, Iekf};
 use nalgebra::{Matrix3, Vector3};
 
-struct Counting;
-static ARMED: AtomicBool = AtomicBool::new(false);
-static COUNT: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_counter::CountingAllocator = alloc_counter::CountingAllocator;
 
 #[test]
 fn ten_thousand_ticks_allocate_nothing() {
@@ -46,12 +17,12 @@ fn ten_thousand_ticks_allocate_nothing() {
     let mut changes = 0usize;
     let mut last = [false; 2];
     // The counter works: one armed Vec allocation is seen.
-    ARMED.store(true, Ordering::SeqCst);
+    alloc_counter::arm();
     let probe = std::hint::black_box(vec![1u8; 16]);
-    ARMED.store(false, Ordering::SeqCst);
-    assert_eq!(COUNT.swap(0, Ordering::SeqCst), 1);
+    alloc_counter::disarm();
+    assert_eq!(alloc_counter::take(), 1);
     drop(probe);
-    ARMED.store(true, Ordering::SeqCst);
+    alloc_counter::arm();
     for k in 0..10_000usize {
         let t = k as f64 * 5e-4;
         let w = Vector3::new(0.2 * t.sin(), 0.1, -0.05);
@@ -71,8 +42,8 @@ fn ten_thousand_ticks_allocate_nothing() {
         changes += (ekf.contact_flags() != last) as usize;
         last = ekf.contact_flags();
     }
-    ARMED.store(false, Ordering::SeqCst);
-    assert_eq!(COUNT.load(Ordering::SeqCst), 0, "allocations on the hot path");
+    alloc_counter::disarm();
+    assert_eq!(alloc_counter::count(), 0, "allocations on the hot path");
     assert_eq!(ok, 20_000);
     assert!(changes > 50, "touchdowns and liftoffs happened: {changes}");
 }

@@ -1,10 +1,8 @@
 //! Zero heap allocations in 10 000 calls of `Fsm::update` (fixed and variable timing) and of
 //! every reference generator. A counting global allocator; the only test in this binary.
-#![allow(unsafe_code, clippy::unwrap_used, clippy::expect_used)]
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use fsm::{
     Command, CommandFilter, CommandFilterSettings, Fsm, GaitInput, GaitSettings, HeadingReference, HeadingSettings, RaibertSettings,
@@ -12,34 +10,8 @@ use fsm::{
 };
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 
-struct Counting;
-static ARMED: AtomicBool = AtomicBool::new(false);
-static COUNT: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_counter::CountingAllocator = alloc_counter::CountingAllocator;
 
 #[test]
 fn ten_thousand_ticks_allocate_nothing() {
@@ -51,14 +23,14 @@ fn ten_thousand_ticks_allocate_nothing() {
     let blend = GaitSettings::default().blend;
 
     // The counter works: one armed Vec allocation is seen.
-    ARMED.store(true, Ordering::SeqCst);
+    alloc_counter::arm();
     let probe = black_box(vec![1u8; 16]);
-    ARMED.store(false, Ordering::SeqCst);
+    alloc_counter::disarm();
     drop(probe);
-    assert_eq!(COUNT.swap(0, Ordering::SeqCst), 1);
+    assert_eq!(alloc_counter::take(), 1);
 
     let mut acc = 0.0;
-    ARMED.store(true, Ordering::SeqCst);
+    alloc_counter::arm();
     for i in 0..10_000u32 {
         let t = f64::from(i) * 0.0005;
         let input = GaitInput { pelvis_height: 0.85 + 0.05 * (t * 7.0).sin(), pelvis_vertical_velocity: (t * 5.0).cos() };
@@ -90,7 +62,7 @@ fn ten_thousand_ticks_allocate_nothing() {
         let slip_y = slip_pelvis_target(side, &slip).y + slip_length_target(&slip);
         acc += sample.position.z + h.yaw + toe + alpha + slip_y + b.blend.alpha + f64::from(u8::from(e));
     }
-    ARMED.store(false, Ordering::SeqCst);
+    alloc_counter::disarm();
     black_box(acc);
-    assert_eq!(COUNT.load(Ordering::SeqCst), 0, "heap allocations on the hot path");
+    assert_eq!(alloc_counter::count(), 0, "heap allocations on the hot path");
 }
