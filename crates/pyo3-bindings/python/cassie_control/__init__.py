@@ -9,23 +9,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._native import (  # noqa: F401
-    MODELS_DIR as _MODELS_DIR,
-    CassieControlError,
-    Dynamics,
-    ModelError,
-    ShapeError,
-    UnknownNameError,
-)
+from . import _native
+from ._native import MODELS_DIR as _MODELS_DIR
 
-__all__ = [
-    "CassieControlError",
-    "Dynamics",
-    "ModelError",
-    "ShapeError",
-    "UnknownNameError",
-    "model_path",
-]
+# Re-export every public name of the extension (classes, exceptions, functions): the bindings
+# mirror the Rust API, and each binding module registers its own names.
+__all__ = sorted(k for k in dir(_native) if not k.startswith("_") and k != "MODELS_DIR") + ["model_path"]
+globals().update({k: getattr(_native, k) for k in __all__ if k != "model_path"})
 
 _FILES = {"urdf": "cassie.urdf", "mjcf": "cassie.xml", "table": "cassie.toml"}
 

@@ -1,0 +1,8 @@
+//! OSC problem export for independent-solver checks (`crates/osc`).
+
+use pyo3::prelude::*;
+
+/// Adds this module's classes and functions to `cassie_control._native`.
+pub(crate) fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+    Ok(())
+}
