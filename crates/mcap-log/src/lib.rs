@@ -1,0 +1,1 @@
+//! A non-blocking MCAP logger (work in progress).
