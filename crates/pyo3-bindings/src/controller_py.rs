@@ -1,8 +1,156 @@
 //! `cassie_control.Controller`: the running controller of `crates/controller`.
 
+use controller::{ControllerSettings, DEFAULT_SETTINGS, TickRecord};
+use dynamics::Cassie;
+use numpy::{PyArray1, PyArray2, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::errors::{ModelError, SettingsError, vec_of};
+
+/// The running controller: `step(t, q, v, command)` → motor torques (10,), motor order.
+#[pyclass(module = "cassie_control", unsendable)]
+pub struct Controller {
+    inner: controller::Controller,
+}
+
+fn status_name(s: osc::QpStatus) -> &'static str {
+    match s {
+        osc::QpStatus::Solved => "solved",
+        osc::QpStatus::AlmostSolved => "almost_solved",
+        osc::QpStatus::MaxIterations => "max_iterations",
+        osc::QpStatus::Infeasible => "infeasible",
+        osc::QpStatus::NumericalError => "numerical_error",
+        osc::QpStatus::NanInput => "nan_input",
+    }
+}
+
+#[pymethods]
+impl Controller {
+    /// `settings`: TOML text (defaults: the shipped `config/controller.toml`); `settings_path`:
+    /// a TOML file instead. Raises `SettingsError` naming what is wrong.
+    #[new]
+    #[pyo3(signature = (settings=None, settings_path=None))]
+    fn new(settings: Option<&str>, settings_path: Option<std::path::PathBuf>) -> PyResult<Self> {
+        let s = match (settings, settings_path) {
+            (Some(_), Some(_)) => return Err(SettingsError::new_err("give settings or settings_path, not both")),
+            (Some(text), None) => ControllerSettings::from_toml_str(text),
+            (None, Some(p)) => ControllerSettings::from_file(&p),
+            (None, None) => ControllerSettings::from_toml_str(DEFAULT_SETTINGS),
+        }
+        .map_err(|e| SettingsError::new_err(e.to_string()))?;
+        let cassie = Cassie::shipped().map_err(|e| ModelError::new_err(e.to_string()))?;
+        let inner = controller::Controller::new(cassie, s).map_err(|e| SettingsError::new_err(e.to_string()))?;
+        Ok(Controller { inner })
+    }
+
+    /// The shipped default settings (TOML text).
+    #[staticmethod]
+    fn default_settings() -> &'static str {
+        DEFAULT_SETTINGS
+    }
+
+    /// Motor names in torque order.
+    #[getter]
+    fn motor_names(&self) -> Vec<String> {
+        self.inner.cassie().motors.iter().map(|m| m.name.clone()).collect()
+    }
+
+    /// Velocity index of each motor's joint (into v; q index is +1).
+    #[getter]
+    fn motor_v_indices(&self) -> Vec<usize> {
+        self.inner.cassie().motors.iter().map(|m| m.v_index).collect()
+    }
+
+    /// Objective names in record order.
+    #[getter]
+    fn objective_names(&self) -> Vec<String> {
+        self.inner.osc().objectives().iter().map(|o| o.name.clone()).collect()
+    }
+
+    /// One tick: returns the torques (10,) and leaves the tick's record for `record()`.
+    #[pyo3(signature = (t, q, v, command=(0.0, 0.0, 0.0), contacts=None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        q: PyReadonlyArrayDyn<'py, f64>,
+        v: PyReadonlyArrayDyn<'py, f64>,
+        command: (f64, f64, f64),
+        contacts: Option<(bool, bool)>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let q = vec_of("q", &q, 23)?;
+        let v = vec_of("v", &v, 22)?;
+        let cmd = fsm::Command { vx: command.0, vy: command.1, yaw_rate: command.2 };
+        let (u, _) = self.inner.step(t, &q, &v, cmd, contacts.map(|(l, r)| [l, r]));
+        Ok(PyArray1::from_slice(py, &u))
+    }
+
+    /// The last tick's record as a dict of numbers and numpy arrays.
+    fn record<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        record_dict(py, self.inner.record(), self.inner.osc())
+    }
+
+    /// Status of the last QP: "solved", "almost_solved", "max_iterations", "infeasible",
+    /// "numerical_error" or "nan_input".
+    fn last_status(&self) -> &'static str {
+        let r = self.inner.record();
+        [
+            osc::QpStatus::Solved,
+            osc::QpStatus::AlmostSolved,
+            osc::QpStatus::MaxIterations,
+            osc::QpStatus::Infeasible,
+            osc::QpStatus::NumericalError,
+            osc::QpStatus::NanInput,
+        ]
+        .get(r.qp_status as usize)
+        .map_or("nan_input", |s| status_name(*s))
+    }
+
+    /// Starts the gait anew at the next step.
+    fn reset(&mut self) -> PyResult<()> {
+        self.inner.reset().map_err(|e| SettingsError::new_err(e.to_string()))
+    }
+}
+
+fn record_dict<'py>(py: Python<'py>, r: &TickRecord, osc: &osc::Osc) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("t", r.t)?;
+    d.set_item("q", PyArray1::from_slice(py, &r.q))?;
+    d.set_item("v", PyArray1::from_slice(py, &r.v))?;
+    d.set_item("command", PyArray1::from_slice(py, &r.command))?;
+    d.set_item("mode", r.mode)?;
+    d.set_item("alpha", r.alpha)?;
+    d.set_item("impact_foot", r.impact_foot)?;
+    d.set_item("u", PyArray1::from_slice(py, &r.u))?;
+    d.set_item("qp_status", r.qp_status)?;
+    d.set_item("command_kind", r.command_kind)?;
+    d.set_item("iterations", r.iterations)?;
+    d.set_item("solve_time", r.solve_time)?;
+    let objs = PyDict::new(py);
+    for (o, rec) in osc.objectives().iter().zip(r.objectives.iter()) {
+        let e = PyDict::new(py);
+        e.set_item("active", rec.active)?;
+        let rows = vec![
+            rec.y_des.to_vec(),
+            rec.error.to_vec(),
+            rec.ydot.to_vec(),
+            rec.ydot_des.to_vec(),
+            rec.feedback_raw.to_vec(),
+            rec.feedback_projected.to_vec(),
+            rec.yddot_cmd.to_vec(),
+        ];
+        let arr = PyArray2::from_vec2(py, &rows).map_err(|e| SettingsError::new_err(e.to_string()))?;
+        e.set_item("values", arr)?;
+        objs.set_item(&o.name, e)?;
+    }
+    d.set_item("objectives", objs)?;
+    d.set_item("objective_fields", vec!["y_des", "error", "ydot", "ydot_des", "feedback_raw", "feedback_projected", "yddot_cmd"])?;
+    Ok(d)
+}
 
 /// Adds this module's classes and functions to `cassie_control._native`.
-pub(crate) fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Controller>()?;
     Ok(())
 }

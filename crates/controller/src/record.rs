@@ -1,0 +1,144 @@
+//! A fixed-size, `Copy` record of one tick: what the logs and plots need.
+
+use fsm::Command;
+use osc::{Osc, Reference};
+
+use crate::StepInfo;
+
+/// One objective's values in one tick (yaw frame; unused axes zero).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ObjectiveRecord {
+    /// Active in this mode.
+    pub active: bool,
+    /// Desired output y_des.
+    pub y_des: [f64; 3],
+    /// Position error y_des − y (for rotations, the rotation-vector error).
+    pub error: [f64; 3],
+    /// Measured rate ẏ.
+    pub ydot: [f64; 3],
+    /// Desired rate ẏ_des.
+    pub ydot_des: [f64; 3],
+    /// Raw velocity feedback s·Kd(ẏ_des − ẏ).
+    pub feedback_raw: [f64; 3],
+    /// Projected velocity feedback s·Kd(ẏ_des − ẏ − J v_proj) (eq. 11).
+    pub feedback_projected: [f64; 3],
+    /// Commanded acceleration ÿ_cmd (eq. 3).
+    pub yddot_cmd: [f64; 3],
+}
+
+/// Everything about one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickRecord {
+    /// Time (s).
+    pub t: f64,
+    /// Configuration.
+    pub q: [f64; 23],
+    /// Velocity.
+    pub v: [f64; 22],
+    /// Filtered command (vx, vy, yaw rate).
+    pub command: [f64; 3],
+    /// Gait mode: 0 LS, 1 LF, 2 RS, 3 RF.
+    pub mode: u8,
+    /// Projection blend α.
+    pub alpha: f64,
+    /// Foot of the projection's impact: 0 left, 1 right, −1 none.
+    pub impact_foot: i8,
+    /// Motor torques sent (N·m).
+    pub u: [f64; 10],
+    /// QP status: 0 solved, 1 almost solved, 2 max iterations, 3 infeasible, 4 numerical error,
+    /// 5 NaN input.
+    pub qp_status: u8,
+    /// Command kind: 0 QP, 1 decaying last good, 2 damping.
+    pub command_kind: u8,
+    /// QP iterations.
+    pub iterations: u32,
+    /// Wall time of the OSC update (s).
+    pub solve_time: f64,
+    /// Per objective, in `osc::cassie_objectives::index` order.
+    pub objectives: [ObjectiveRecord; osc::cassie_objectives::index::COUNT],
+}
+
+impl Default for TickRecord {
+    fn default() -> Self {
+        TickRecord {
+            t: 0.0,
+            q: [0.0; 23],
+            v: [0.0; 22],
+            command: [0.0; 3],
+            mode: 0,
+            alpha: 0.0,
+            impact_foot: -1,
+            u: [0.0; 10],
+            qp_status: 0,
+            command_kind: 0,
+            iterations: 0,
+            solve_time: 0.0,
+            objectives: [ObjectiveRecord::default(); osc::cassie_objectives::index::COUNT],
+        }
+    }
+}
+
+fn arr(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+impl TickRecord {
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn fill(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        v: &[f64],
+        cmd: &Command,
+        info: &StepInfo,
+        impact_foot: Option<usize>,
+        u: &[f64; 10],
+        solve_time: f64,
+        osc: &Osc,
+        refs: &[Reference],
+    ) {
+        self.t = t;
+        if q.len() == 23 {
+            self.q.copy_from_slice(q);
+        }
+        if v.len() == 22 {
+            self.v.copy_from_slice(v);
+        }
+        self.command = [cmd.vx, cmd.vy, cmd.yaw_rate];
+        self.mode = match info.mode {
+            fsm::Mode::LeftStance => 0,
+            fsm::Mode::LeftFlight => 1,
+            fsm::Mode::RightStance => 2,
+            fsm::Mode::RightFlight => 3,
+        };
+        self.alpha = info.alpha;
+        self.impact_foot = impact_foot.map_or(-1, |k| k as i8);
+        self.u = *u;
+        self.qp_status = match info.status {
+            osc::QpStatus::Solved => 0,
+            osc::QpStatus::AlmostSolved => 1,
+            osc::QpStatus::MaxIterations => 2,
+            osc::QpStatus::Infeasible => 3,
+            osc::QpStatus::NumericalError => 4,
+            osc::QpStatus::NanInput => 5,
+        };
+        self.command_kind = match info.command {
+            osc::Command::Qp => 0,
+            osc::Command::DecayingLastGood => 1,
+            osc::Command::Damping => 2,
+        };
+        self.iterations = info.iterations;
+        self.solve_time = solve_time;
+        for (k, (rep, r)) in osc.reports().iter().zip(refs).enumerate().take(self.objectives.len()) {
+            let o = &mut self.objectives[k];
+            o.active = rep.active;
+            o.y_des = arr(&r.y);
+            o.error = arr(&rep.eval.position_error);
+            o.ydot = arr(&rep.eval.ydot);
+            o.ydot_des = arr(&rep.ydot_des);
+            o.feedback_raw = arr(&rep.feedback_raw);
+            o.feedback_projected = arr(&rep.feedback_projected);
+            o.yddot_cmd = arr(&rep.yddot_cmd);
+        }
+    }
+}

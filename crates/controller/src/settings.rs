@@ -1,0 +1,126 @@
+//! The controller's settings: one TOML file with a table per part (`config/controller.toml`).
+
+use std::collections::BTreeMap;
+
+use serde::Deserialize;
+
+use crate::ControllerError;
+
+/// Gains of one tracking objective, overriding the authors' defaults. Per-axis vectors of 3 (or
+/// 1 for joint and distance objectives).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObjectiveGains {
+    /// Proportional gains per axis (1/s²).
+    pub kp: Option<Vec<f64>>,
+    /// Derivative gains per axis (1/s).
+    pub kd: Option<Vec<f64>>,
+    /// Weights per axis.
+    pub w: Option<Vec<f64>>,
+    /// Whether the objective's velocity error is projected (eq. 11).
+    pub projected: Option<bool>,
+}
+
+/// Where the projection window is centred.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProjectionWindow {
+    /// On the FSM's nominal touchdown (the paper).
+    Nominal,
+    /// On the touchdown detected from contact sensing, while it is within the window (else off).
+    Detected,
+}
+
+/// Options of the composition itself.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CompositionSettings {
+    /// Swing-foot weight multiplier: linear from `[0]` to `[1]` over the swing (spec §1.3).
+    /// Default [0.5, 4.0].
+    pub swing_weight_ramp: [f64; 2],
+    /// Swing-foot Kp/Kd multiplier: linear from `[0]` to `[1]` over 0.48 s since the last mode
+    /// switch (spec §1.3). Default [0.5, 1.5].
+    pub swing_gain_ramp: [f64; 2],
+    /// Pelvis target relative to the stance toe: lateral offset (m), + to the left of a right
+    /// stance foot. Default 0.1 (the authors').
+    pub pelvis_lateral_offset: f64,
+    /// Pelvis height (SLIP rest length) target relative to the stance toe (m). Default 0.85.
+    pub rest_length: f64,
+    /// Projection window source. Default `nominal`.
+    pub projection_window: ProjectionWindow,
+    /// Control period (s), used for the command filter and fallback decay. Default 0.001.
+    pub dt: f64,
+}
+
+impl Default for CompositionSettings {
+    fn default() -> Self {
+        CompositionSettings {
+            swing_weight_ramp: [0.5, 4.0],
+            swing_gain_ramp: [0.5, 1.5],
+            pelvis_lateral_offset: 0.1,
+            rest_length: 0.85,
+            projection_window: ProjectionWindow::Nominal,
+            dt: 1e-3,
+        }
+    }
+}
+
+/// Every setting of the running controller.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerSettings {
+    /// The gait clock.
+    pub gait: fsm::GaitSettings,
+    /// Footsteps, swing, SLIP, heading, command filter.
+    pub references: fsm::ReferenceSettings,
+    /// The QP.
+    pub osc: osc::OscSettings,
+    /// Gain overrides keyed by objective name (see `osc::cassie_objectives`).
+    pub objectives: BTreeMap<String, ObjectiveGains>,
+    /// The composition.
+    pub controller: CompositionSettings,
+}
+
+impl ControllerSettings {
+    /// Parses and validates a TOML text; missing tables and fields take their defaults.
+    pub fn from_toml_str(text: &str) -> Result<ControllerSettings, ControllerError> {
+        let s: ControllerSettings = toml::from_str(text).map_err(|e| ControllerError::Parse(e.to_string()))?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Reads and validates a TOML file.
+    pub fn from_file(path: &std::path::Path) -> Result<ControllerSettings, ControllerError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ControllerError::Io(format!("{}: {e}", path.display())))?;
+        ControllerSettings::from_toml_str(&text)
+    }
+
+    /// Checks every part.
+    pub fn validate(&self) -> Result<(), ControllerError> {
+        self.gait.validate().map_err(|e| ControllerError::Setting(format!("gait: {e}")))?;
+        self.references.validate().map_err(|e| ControllerError::Setting(format!("references: {e}")))?;
+        self.osc.validate().map_err(|e| ControllerError::Setting(format!("osc: {e}")))?;
+        let c = &self.controller;
+        let finite = |x: f64| x.is_finite();
+        if !(c.swing_weight_ramp.iter().chain(c.swing_gain_ramp.iter()).all(|x| finite(*x) && *x >= 0.0)) {
+            return Err(ControllerError::Setting("controller.swing_*_ramp must be finite and >= 0".into()));
+        }
+        if !(finite(c.dt) && c.dt > 0.0 && c.dt <= 0.01) {
+            return Err(ControllerError::Setting("controller.dt must be in (0, 0.01] s".into()));
+        }
+        if !(finite(c.rest_length) && c.rest_length > 0.3 && c.rest_length < 1.5) {
+            return Err(ControllerError::Setting("controller.rest_length must be in (0.3, 1.5) m".into()));
+        }
+        if !finite(c.pelvis_lateral_offset) {
+            return Err(ControllerError::Setting("controller.pelvis_lateral_offset must be finite".into()));
+        }
+        for (name, g) in &self.objectives {
+            for v in [&g.kp, &g.kd, &g.w].into_iter().flatten() {
+                if v.is_empty() || v.len() > 3 || v.iter().any(|x| !x.is_finite() || *x < 0.0) {
+                    return Err(ControllerError::Setting(format!("objectives.{name}: gains need 1–3 finite values >= 0")));
+                }
+            }
+        }
+        Ok(())
+    }
+}
