@@ -1,0 +1,218 @@
+"""The MuJoCo harness: Cassie on ``models/cassie/cassie.xml`` at 2 kHz, the Rust controller at 1 kHz.
+
+``simulate(...)`` is the one loop every command uses (``run``, ``trials``, ``bridge``); it returns a
+``Result`` with the metrics of the run. "Fell" means the pelvis dropped below ``FALL_HEIGHT`` or a
+body other than the two feet touched the floor.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from pathlib import Path
+from typing import Callable, Sequence
+
+import mujoco
+import numpy as np
+
+from . import Controller, model_path
+
+#: Pelvis height (m) below which the robot has fallen.
+FALL_HEIGHT = 0.55
+#: Simulation and control periods (s).
+SIM_DT = 0.0005
+CONTROL_DT = 0.001
+#: The model's joint names in the controller's order (q[7:], v[6:]).
+JOINTS = [f"{j}_{side}" for side in ("left", "right") for j in (
+    "hip_roll", "hip_yaw", "hip_pitch", "knee", "knee_joint", "ankle_joint", "ankle_spring_joint", "toe")]
+
+
+@dataclasses.dataclass
+class Result:
+    """Metrics of one run (the JSON line of ``python -m cassie_control run``)."""
+
+    fell: bool
+    time_to_fall: float | None
+    mean_speed: float
+    speed_error: float
+    flight_fraction: float
+    realtime_factor: float
+    duration: float
+    command: tuple[float, float, float]
+    mean_lateral_speed: float = 0.0
+    mean_yaw_rate: float = 0.0
+    strides: int = 0
+    strides_with_flight: int = 0
+    qp_failures: int = 0
+
+    def json(self) -> str:
+        return json.dumps(dataclasses.asdict(self))
+
+
+class JointMap:
+    """Maps a MuJoCo model's joints and actuators onto the controller's order."""
+
+    def __init__(self, m: mujoco.MjModel, names: dict[str, str] | None = None):
+        names = names or {}
+        self.qpos = np.zeros(16, dtype=int)
+        self.qvel = np.zeros(16, dtype=int)
+        for k, j in enumerate(JOINTS):
+            jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, names.get(j, j))
+            if jid < 0:
+                raise KeyError(f"joint {names.get(j, j)!r} (controller joint {j!r}) not in the model")
+            self.qpos[k] = m.jnt_qposadr[jid]
+            self.qvel[k] = m.jnt_dofadr[jid]
+        free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        if not free:
+            raise KeyError("the model has no free joint for the pelvis")
+        self.base_q = m.jnt_qposadr[free[0]]
+        self.base_v = m.jnt_dofadr[free[0]]
+        self.base_body = m.jnt_bodyid[free[0]]
+
+    def state(self, d: mujoco.MjData, q: np.ndarray, v: np.ndarray) -> None:
+        q[:7] = d.qpos[self.base_q:self.base_q + 7]
+        q[7:] = d.qpos[self.qpos]
+        v[:6] = d.qvel[self.base_v:self.base_v + 6]
+        v[6:] = d.qvel[self.qvel]
+
+
+def actuator_map(m: mujoco.MjModel, motor_names: Sequence[str], names: dict[str, str] | None = None) -> np.ndarray:
+    """Index of each controller motor in the model's actuators (by name)."""
+    names = names or {}
+    out = []
+    for n in motor_names:
+        aid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, names.get(n, n))
+        if aid < 0:
+            raise KeyError(f"actuator {names.get(n, n)!r} not in the model")
+        out.append(aid)
+    return np.array(out)
+
+
+class ContactSensor:
+    """Which feet touch the floor, and whether anything else does."""
+
+    def __init__(self, m: mujoco.MjModel):
+        self.floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        self.feet = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{s}") for s in ("left", "right")]
+        self.terrain: set[int] = {self.floor}
+
+    def read(self, d: mujoco.MjData) -> tuple[list[bool], bool]:
+        feet = [False, False]
+        other = False
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = c.geom1, c.geom2
+            if g1 in self.terrain or g2 in self.terrain:
+                g = g2 if g1 in self.terrain else g1
+                if g == self.feet[0]:
+                    feet[0] = True
+                elif g == self.feet[1]:
+                    feet[1] = True
+                else:
+                    other = True
+        return feet, other
+
+
+def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, yaw_rate: float = 0.0,
+             projection: bool = True, settings: str | None = None, model: str | Path | None = None,
+             joint_map: dict[str, str] | None = None, on_tick: Callable | None = None,
+             progress: bool = False, warmup: float = 2.0, keyframe: str = "stand",
+             perturb: Callable[[mujoco.MjModel, mujoco.MjData, float], None] | None = None,
+             stop_on_fall: bool = True) -> Result:
+    """Runs Cassie for ``duration`` s at the command (speed, lateral m/s, yaw rate rad/s).
+
+    ``on_tick(t, controller, d)`` is called after every control tick (logging, plots);
+    ``perturb(m, d, t)`` before every simulation step (terrain, pushes). Metrics of speed are taken
+    after ``warmup`` s.
+    """
+    m = mujoco.MjModel.from_xml_path(str(model or model_path("mjcf")))
+    d = mujoco.MjData(m)
+    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, keyframe)
+    if key >= 0:
+        mujoco.mj_resetDataKeyframe(m, d, key)
+    mujoco.mj_forward(m, d)
+    text = settings if settings is not None else Controller.default_settings()
+    if not projection:
+        text = text + "\n[osc.projection]\nenabled = false\n" if "[osc.projection]" not in text else text.replace(
+            "[osc.projection]\nenabled = true", "[osc.projection]\nenabled = false")
+    ctrl = Controller(settings=text)
+    jm = JointMap(m, joint_map)
+    act = actuator_map(m, ctrl.motor_names, joint_map)
+    sensor = ContactSensor(m)
+    q = np.zeros(23)
+    v = np.zeros(22)
+    steps_per_tick = int(round(CONTROL_DT / m.opt.timestep))
+    n_ticks = int(round(duration / CONTROL_DT))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=n_ticks, unit="tick", mininterval=0.5, leave=False)
+    fell_at = None
+    xs, ts = [], []
+    air = []  # per tick: both feet off the ground
+    modes = []
+    failures = 0
+    wall0 = time.perf_counter()
+    u = np.zeros(10)
+    for k in range(n_ticks):
+        t = k * CONTROL_DT
+        jm.state(d, q, v)
+        feet, other = sensor.read(d)
+        u = ctrl.step(t, q, v, (speed, lateral, yaw_rate), contacts=(feet[0], feet[1]))
+        if ctrl.last_status() not in ("solved", "almost_solved"):
+            failures += 1
+        d.ctrl[act] = u
+        if on_tick is not None:
+            on_tick(t, ctrl, d)
+        for _ in range(steps_per_tick):
+            if perturb is not None:
+                perturb(m, d, d.time)
+            mujoco.mj_step(m, d)
+        pelvis = d.xpos[jm.base_body]
+        if fell_at is None and (pelvis[2] < FALL_HEIGHT or other or not np.all(np.isfinite(d.qpos))):
+            fell_at = t
+            if stop_on_fall:
+                break
+        if t >= warmup:
+            xs.append(d.qvel[jm.base_v:jm.base_v + 3].copy())
+            ts.append(t)
+        air.append(not (feet[0] or feet[1]))
+        modes.append(ctrl.record()["mode"] if False else 0)
+        if bar is not None and k % 200 == 0:
+            bar.update(200)
+    if bar is not None:
+        bar.close()
+    wall = time.perf_counter() - wall0
+    sim_time = (k + 1) * CONTROL_DT
+    vel = np.array(xs) if xs else np.zeros((1, 3))
+    # Speeds in the heading frame of the run (yaw changes slowly): project world velocity.
+    mean_v = vel.mean(axis=0)
+    air = np.array(air, dtype=bool)
+    stride = 2 * 0.4  # nominal LS + LF + RS + RF (s)
+    n_stride = int(len(air) * CONTROL_DT / stride)
+    with_flight = 0
+    for s in range(n_stride):
+        seg = air[int(s * stride / CONTROL_DT):int((s + 1) * stride / CONTROL_DT)]
+        # Longest both-feet-off interval in this stride.
+        best = run = 0
+        for a in seg:
+            run = run + 1 if a else 0
+            best = max(best, run)
+        with_flight += best * CONTROL_DT >= 0.05
+    mean_speed = float(np.hypot(mean_v[0], mean_v[1]) * (1 if mean_v[0] >= 0 else -1)) if abs(yaw_rate) > 0 else float(mean_v[0])
+    return Result(
+        fell=fell_at is not None,
+        time_to_fall=fell_at,
+        mean_speed=mean_speed,
+        speed_error=float(mean_speed - speed),
+        flight_fraction=float(with_flight / n_stride) if n_stride else 0.0,
+        realtime_factor=float(sim_time / wall) if wall > 0 else math.inf,
+        duration=float(sim_time),
+        command=(speed, lateral, yaw_rate),
+        mean_lateral_speed=float(mean_v[1]),
+        strides=n_stride,
+        strides_with_flight=int(with_flight),
+        qp_failures=failures,
+    )
