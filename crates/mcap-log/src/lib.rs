@@ -1,1 +1,16 @@
-//! A non-blocking MCAP logger (work in progress).
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+
+mod error;
+mod json;
+mod logger;
+mod record;
+mod settings;
+mod writer;
+
+pub use error::LogError;
+pub use json::{JsonObject, write_f64, write_f64s};
+pub use logger::{Channel, LogStats, Logger, LoggerBuilder, MultiLogger};
+pub use record::LogRecord;
+pub use settings::LoggerSettings;
+pub use writer::ChannelStats;
