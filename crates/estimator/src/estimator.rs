@@ -195,10 +195,9 @@ impl StateEstimator {
         // Spring velocity indices → indices into the 16 joints (the base has 6 dofs).
         let spring = |idx: [usize; 2]| -> Result<[usize; 2], EstimatorError> {
             let joint = |v: usize| {
-                v.checked_sub(6).filter(|&j| j < NUM_JOINTS).ok_or(EstimatorError::InvalidSetting {
-                    field: "model",
-                    reason: "spring velocity index outside the 16 joints",
-                })
+                v.checked_sub(6)
+                    .filter(|&j| j < NUM_JOINTS)
+                    .ok_or(EstimatorError::InvalidSetting { field: "model", reason: "spring velocity index outside the 16 joints" })
             };
             Ok([joint(idx[0])?, joint(idx[1])?])
         };

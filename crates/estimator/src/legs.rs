@@ -112,7 +112,8 @@ impl LegKinematics {
         }
         self.q[7..].copy_from_slice(joint_position);
         dynamics::forward_kinematics(&self.model, &mut self.data, &self.q).map_err(|_| LegKinematicsFault::Kinematics)?;
-        let (r_imu, p_imu) = dynamics::frame_placement(&self.model, &self.data, self.imu_frame).map_err(|_| LegKinematicsFault::Kinematics)?;
+        let (r_imu, p_imu) =
+            dynamics::frame_placement(&self.model, &self.data, self.imu_frame).map_err(|_| LegKinematicsFault::Kinematics)?;
         let r_t = r_imu.transpose();
         for (f, &(body, point)) in self.rear.iter().enumerate() {
             let p = dynamics::point_position(&self.data, body, &point);

@@ -1,0 +1,188 @@
+//! `StateEstimator`: standing still at the stand keyframe (exact IMU and encoders), reset,
+//! contact detection from the springs, time-step and bad-input handling, settings.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use dynamics::Cassie;
+use estimator::{DtFault, EstimatorSettings, EstimatorStatus, ImuFault, PoseFault, SensorSample, StateEstimator};
+use nalgebra::Vector3;
+
+const DT: f64 = 0.0005;
+
+fn cassie() -> &'static Cassie {
+    static CASSIE: std::sync::OnceLock<Cassie> = std::sync::OnceLock::new();
+    CASSIE.get_or_init(|| Cassie::shipped().unwrap())
+}
+
+fn stand() -> ([f64; 23], [f64; 16]) {
+    let cassie = cassie();
+    let mut q = [0.0; 23];
+    q.copy_from_slice(cassie.keyframe("stand").unwrap());
+    let mut j = [0.0; 16];
+    j.copy_from_slice(&q[7..]);
+    (q, j)
+}
+
+/// A standing sample with both springs compressed (in contact).
+fn sample(t: f64, joints: [f64; 16]) -> SensorSample {
+    let cassie = cassie();
+    let mut j = joints;
+    for f in 0..2 {
+        j[cassie.knee_spring_v[f] - 6] = -0.03;
+        j[cassie.heel_spring_v[f] - 6] = -0.03;
+    }
+    SensorSample { t, gyro: Vector3::zeros(), accel: Vector3::new(0.0, 0.0, 9.81), joint_position: j, joint_velocity: [0.0; 16] }
+}
+
+fn standing_estimator() -> (StateEstimator, [f64; 23], [f64; 16]) {
+    let (q, j) = stand();
+    let mut est = StateEstimator::new(cassie(), EstimatorSettings::default()).unwrap();
+    assert_eq!(est.reset(&q, &[0.0; 22]), EstimatorStatus::Initialized);
+    (est, q, j)
+}
+
+#[test]
+fn standing_still_stays_put_with_both_feet_in_contact() {
+    let (mut est, q0, j) = standing_estimator();
+    assert_eq!(est.step(&sample(0.0, j), None).status, EstimatorStatus::Initialized);
+    let mut out = *est.output();
+    for k in 1..=4000 {
+        out = est.step(&sample(k as f64 * DT, j), None);
+        assert_eq!(out.status, EstimatorStatus::Ok, "tick {k}");
+    }
+    assert_eq!(out.contacts, [true, true]);
+    // The measured springs differ from the keyframe's (zero) springs, so the kinematic feet moved
+    // by a few mm; the pose must stay within that and the velocity must be ~0.
+    for k in 0..3 {
+        assert!((out.q[k] - q0[k]).abs() < 0.02, "position {k}: {} vs {}", out.q[k], q0[k]);
+        assert!(out.v[k].abs() < 1e-6, "velocity {k}: {}", out.v[k]);
+        assert!(out.v[3 + k].abs() < 1e-9, "angular velocity {k}");
+    }
+    let quat_err = (out.q[3] - 1.0).abs() + out.q[4].abs() + out.q[5].abs() + out.q[6].abs();
+    assert!(quat_err < 1e-6, "orientation {:?}", &out.q[3..7]);
+    assert_eq!(&out.q[7..], &sample(0.0, j).joint_position[..]);
+    assert!(est.covariance().iter().all(|x| x.is_finite()));
+    assert!(est.covariance()[(9, 9)] > 0.0, "left contact in the covariance");
+}
+
+#[test]
+fn exact_standing_pose_is_reproduced_to_numerical_precision() {
+    // Springs at the keyframe's values, contact forced by the FSM flag (sensed-or-expected).
+    let (q0, j) = stand();
+    let mut s = EstimatorSettings::default();
+    s.ekf.contact.fusion = estimator::ContactFusion::SensedOrExpected;
+    let mut est = StateEstimator::new(cassie(), s).unwrap();
+    est.reset(&q0, &[0.0; 22]);
+    let smp =
+        |t| SensorSample { t, gyro: Vector3::zeros(), accel: Vector3::new(0.0, 0.0, 9.81), joint_position: j, joint_velocity: [0.0; 16] };
+    let mut out = est.step(&smp(0.0), Some([true, true]));
+    for k in 1..=2000 {
+        out = est.step(&smp(k as f64 * DT), Some([true, true]));
+    }
+    assert_eq!(out.status, EstimatorStatus::Ok);
+    assert_eq!(out.contacts, [true, true]);
+    for k in 0..7 {
+        assert!((out.q[k] - q0[k]).abs() < 1e-9, "q[{k}] = {} vs {}", out.q[k], q0[k]);
+    }
+    assert!(out.v[..6].iter().all(|x| x.abs() < 1e-9));
+}
+
+#[test]
+fn contacts_follow_the_springs() {
+    let (mut est, _, j) = standing_estimator();
+    let cassie = cassie();
+    est.step(&sample(0.0, j), None);
+    assert_eq!(est.step(&sample(DT, j), None).contacts, [true, true]);
+    let mut s = sample(2.0 * DT, j);
+    s.joint_position[cassie.knee_spring_v[1] - 6] = 0.0; // right knee spring unloaded
+    assert_eq!(est.step(&s, None).contacts, [true, false]);
+    assert_eq!(est.step(&sample(3.0 * DT, j), None).contacts, [true, true]);
+}
+
+#[test]
+fn bad_time_steps_are_rejected_and_the_state_is_held() {
+    let (mut est, _, j) = standing_estimator();
+    est.step(&sample(0.0, j), None);
+    let good = est.step(&sample(DT, j), None);
+    for (t, fault) in [(DT, DtFault::NonPositive), (0.0, DtFault::NonPositive), (f64::NAN, DtFault::NonFinite), (1.0, DtFault::TooLarge)] {
+        let out = est.step(&sample(t, j), None);
+        assert_eq!(out.status, EstimatorStatus::RejectedDt(fault), "t = {t}");
+        assert_eq!(out.q[..7], good.q[..7]);
+        assert_eq!(out.v[..3], good.v[..3]);
+    }
+    // After the jump to t = 1 the time base restarted there: the next regular tick is accepted.
+    assert_eq!(est.step(&sample(1.0 + DT, j), None).status, EstimatorStatus::Ok);
+}
+
+#[test]
+fn bad_sensor_values_never_panic_or_produce_nan() {
+    let (mut est, _, j) = standing_estimator();
+    est.step(&sample(0.0, j), None);
+    let mut t = 0.0;
+    let mut next = || {
+        t += DT;
+        sample(t, j)
+    };
+    let mut s = next();
+    s.gyro.x = f64::NAN;
+    assert_eq!(est.step(&s, None).status, EstimatorStatus::RejectedImu(ImuFault::NonFiniteGyro));
+    let mut s = next();
+    s.accel.z = f64::INFINITY;
+    assert_eq!(est.step(&s, None).status, EstimatorStatus::RejectedImu(ImuFault::NonFiniteAccel));
+    let mut s = next();
+    s.accel.z = 1e4;
+    assert_eq!(est.step(&s, None).status, EstimatorStatus::RejectedImu(ImuFault::AccelOutOfRange));
+    let mut s = next();
+    s.gyro.z = 1e3;
+    assert_eq!(est.step(&s, None).status, EstimatorStatus::RejectedImu(ImuFault::GyroOutOfRange));
+    let mut s = next();
+    s.joint_position[5] = f64::NAN;
+    let out = est.step(&s, None);
+    assert_eq!(out.status, EstimatorStatus::RejectedEncoders(5));
+    assert!(out.q.iter().chain(out.v.iter()).all(|x| x.is_finite()));
+    let mut s = next();
+    s.joint_velocity[2] = f64::NEG_INFINITY;
+    assert_eq!(est.step(&s, None).status, EstimatorStatus::RejectedEncoders(2));
+    let out = est.step(&next(), None);
+    assert_eq!(out.status, EstimatorStatus::Ok);
+    assert!(out.q.iter().chain(out.v.iter()).all(|x| x.is_finite()));
+    assert!(est.covariance().iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn reset_rejects_bad_poses_and_restarts_the_time_base() {
+    let (mut est, q, j) = standing_estimator();
+    let mut bad = q;
+    bad[3] = 2.0;
+    assert_eq!(est.reset(&bad, &[0.0; 22]), EstimatorStatus::RejectedPose(PoseFault::NonUnitQuaternion));
+    bad = q;
+    bad[0] = f64::NAN;
+    assert_eq!(est.reset(&bad, &[0.0; 22]), EstimatorStatus::RejectedPose(PoseFault::NonFinite));
+    est.step(&sample(5.0, j), None);
+    est.step(&sample(5.0 + DT, j), None);
+    let mut moved = q;
+    moved[0] = 3.0;
+    let mut v = [0.0; 22];
+    v[0] = 0.5;
+    v[5] = 0.1;
+    assert_eq!(est.reset(&moved, &v), EstimatorStatus::Initialized);
+    let out = est.output();
+    assert!((out.q[0] - 3.0).abs() < 1e-12 && (out.v[0] - 0.5).abs() < 1e-12 && (out.v[5] - 0.1).abs() < 1e-12);
+    assert_eq!(out.contacts, [false, false]);
+    // Time may restart anywhere after a reset.
+    assert_eq!(est.step(&sample(0.0, j), None).status, EstimatorStatus::Initialized);
+}
+
+#[test]
+fn settings_from_toml() {
+    let s =
+        EstimatorSettings::from_toml_str("encoder_noise_std = 0.02\n[ekf]\ngyro_noise_std = 0.003\n[ekf.contact]\nknee_threshold = -0.02")
+            .unwrap();
+    assert_eq!(s.encoder_noise_std, 0.02);
+    assert_eq!(s.ekf.gyro_noise_std, 0.003);
+    assert_eq!(s.ekf.contact.knee_threshold, -0.02);
+    assert_eq!(EstimatorSettings::from_toml_str("").unwrap(), EstimatorSettings::default());
+    assert!(EstimatorSettings::from_toml_str("encoder_noise_std = -1.0").is_err());
+    assert!(EstimatorSettings::from_toml_str("bogus = 1").is_err());
+    assert!(EstimatorSettings::from_toml_str("[ekf]\nmax_dt = 0.0").is_err());
+    assert_eq!(EstimatorStatus::RejectedDt(DtFault::TooLarge).as_str(), "rejected_dt_too_large");
+}
