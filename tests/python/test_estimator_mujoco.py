@@ -160,23 +160,27 @@ def pd_stand(model: mujoco.MjModel, kp: float = 400.0, kd: float = 10.0):
     return step
 
 
-def welded_pelvis_xml(amp=(0.03, 0.03, 0.04), freq=(0.5, 0.7, 0.9)) -> str:
+def welded_pelvis_xml() -> str:
     """The shipped MJCF plus a mocap body welded to the pelvis (softly, so the legs and springs
     carry the contact forces through the floor)."""
-    spec = mujoco.MjSpec.from_file(str(cassie_control.model_path("mjcf")))
-    mocap = spec.worldbody.add_body(name="pelvis_target", mocap=True)
-    pelvis_name = next(b.name for b in spec.bodies if b.name and "pelvis" in b.name)
-    spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name1="pelvis_target", name2=pelvis_name,
-                      objtype=mujoco.mjtObj.mjOBJ_BODY, solref=[0.02, 1.0])
-    return spec.to_xml()
+    xml = cassie_control.model_path("mjcf").read_text()
+    assert xml.count("<worldbody>") == 1 and xml.count("<equality>") == 1
+    xml = xml.replace("<worldbody>", '<worldbody>\n    <body name="pelvis_target" mocap="true"/>')
+    # relpose: the pelvis coincides with the target (identity relative pose).
+    weld = '<weld body1="pelvis_target" body2="pelvis" relpose="0 0 0 1 0 0 0" solref="0.02 1"/>'
+    return xml.replace("<equality>", "<equality>\n    " + weld)
 
 
-def mocap_trajectory(model: mujoco.MjModel, data: mujoco.MjData, amp, freq, sink: float = 0.03):
-    """Stepping callback: the mocap target sways in x/y and bobs in z about the stand pose
-    (sinking `sink` so the springs are loaded), the joints under PD; then mj_step."""
-    pd = pd_stand(model)
+def mocap_trajectory(model: mujoco.MjModel, data: mujoco.MjData, amp=(0.01, 0.01, 0.02), freq=(0.5, 0.7, 0.9),
+                     sink: float = 0.03, kp: float = 400.0):
+    """Stepping callback: the mocap target sways in x/y and bobs in z about the stand pose,
+    sinking by `sink` (m; negative lifts the feet off the floor) so the springs are loaded, the
+    joints under PD; then mj_step. The weld drags the feet a little: with the defaults the rear
+    points slide about 1.5 cm in x over the run (friction 0.8), which the filter cannot know."""
+    pd = pd_stand(model, kp=kp, kd=kp / 40)
     p0 = data.qpos[:3].copy()
     bid = model.body("pelvis_target").mocapid[0]
+    data.mocap_pos[bid] = p0
     data.mocap_quat[bid] = data.qpos[3:7]
 
     def step(m, d):
@@ -239,14 +243,13 @@ def test_standing_settle_within_targets(stand_runs, label):
 
 @pytest.fixture(scope="module")
 def mocap_runs():
-    amp, freq = (0.03, 0.03, 0.04), (0.5, 0.7, 0.9)
-    xml = welded_pelvis_xml(amp, freq)
+    xml = welded_pelvis_xml()
     runs = {}
-    for label, noisy in (("exact", False), ("noisy", True)):
+    for label, noisy, sink in (("exact", False, 0.03), ("noisy", True, 0.03), ("airborne", False, -0.05)):
         m, d = load_model(xml)
         kw = dict(rng=np.random.default_rng(2), gyro_noise=GYRO_NOISE, accel_noise=ACCEL_NOISE,
                   gyro_bias=GYRO_BIAS, accel_bias=ACCEL_BIAS) if noisy else {}
-        runs[label] = run_estimator(m, d, mocap_trajectory(m, d, amp, freq), 4.0, **kw)
+        runs[label] = run_estimator(m, d, mocap_trajectory(m, d, sink=sink), 4.0, **kw)
     return runs
 
 
@@ -254,14 +257,28 @@ def mocap_runs():
 def test_mocap_held_pelvis_trajectory_within_targets(mocap_runs, label):
     run = mocap_runs[label]
     e = run.errors()
-    print(f"\nmocap ({label}, {e['duration']:.2f} s): " + ", ".join(f"{k} {v:.4g}" for k, v in e.items()))
-    # The trajectory really moves the pelvis (so the test is not vacuous).
-    assert np.ptp(run.q_true[:, 0]) > 0.03 and np.ptp(run.q_true[:, 2]) > 0.03
+    frac = run.contacts.mean(axis=0)
+    print(f"\nmocap ({label}, {e['duration']:.2f} s, contact fraction {frac}): "
+          + ", ".join(f"{k} {v:.4g}" for k, v in e.items()))
+    # The trajectory really moves the pelvis (so the test is not vacuous), with touchdowns and
+    # liftoffs as the springs load and unload at the bottom and top of the bob.
+    assert np.ptp(run.q_true[:, 0]) > 0.015 and np.ptp(run.q_true[:, 2]) > 0.04
+    assert np.all(frac > 0.3) and np.any(np.diff(run.contacts[:, 0].astype(int)) != 0)
     assert all(s in ("ok", "initialized") for s in run.statuses), set(run.statuses)
-    assert run.contacts[len(run.t) // 2:].all(), "feet stay in contact"
     assert e["vel_rms"] <= MAX_VEL_RMS
     assert np.deg2rad(e["tilt_rms_deg"]) <= MAX_TILT_RMS
     assert e["height_rms"] <= MAX_HEIGHT_RMS
+    assert e["xy_drift"] <= 0.1 and abs(e["yaw_drift_deg"]) <= 1.0  # reported; loose sanity bounds
+
+
+def test_airborne_imu_dead_reckoning_matches_mujoco(mocap_runs):
+    """Feet off the floor: no contact, the filter integrates the exact IMU alone. Any error in the
+    sensor frames, the accelerometer's sign convention or the sample/state pairing shows here."""
+    run = mocap_runs["airborne"]
+    e = run.errors()
+    print("\nairborne (IMU only, exact sensors): " + ", ".join(f"{k} {v:.4g}" for k, v in e.items()))
+    assert not run.contacts.any()
+    assert e["vel_rms"] < 1e-3 and e["tilt_rms_deg"] < 1e-2 and e["height_rms"] < 1e-3 and e["xy_drift"] < 1e-3
 
 
 def test_estimator_binding_shapes_and_errors():
