@@ -16,6 +16,8 @@ pub mod projection;
 pub mod qp;
 pub mod settings;
 
+/// The solver crate, re-exported so users of [`Osc::problem_data`] can name its types.
+pub use clarabel;
 pub use error::{OscError, QpStatus};
 pub use objective::{ObjectiveKind, Reference, TrackingObjective};
 pub use osc::{Command, ObjectiveReport, Osc, OscInput, OscOutput, QpSolution};

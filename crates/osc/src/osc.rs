@@ -223,14 +223,31 @@ impl Osc {
         &self.projection
     }
     /// The exact problem data the solver saw in the last update of `stance`: P's upper triangle
-    /// (CSC order), q, and the fixed constraints A x + s = b, s ∈ cones.
+    /// (CSC order, dense upper pattern), q, and the constraints A y + s = b, s ∈ cones, in the
+    /// solver's variable y = x − x̄ (see [`qp_shift`](Self::qp_shift) and the [`qp`](crate::qp)
+    /// module docs). The condensed problem in x itself is ½xᵀPx + (q − P x̄)ᵀx, A x + s = b + A x̄.
     pub fn problem_data(
         &self,
         stance: Stance,
     ) -> (&[f64], &[f64], &clarabel::algebra::CscMatrix<f64>, &[f64], &[clarabel::solver::SupportedConeT<f64>]) {
         let pr = &self.problems[stance as usize];
-        let (p, q) = pr.last_data();
-        (p, q, &pr.a, &pr.b, &pr.cones)
+        let (p, q, b) = pr.last_data();
+        (p, q, &pr.a, b, &pr.cones)
+    }
+    /// The shift x̄ (dim `stance.nx()`) of the last solve of `stance`: the solver's variable is
+    /// y = x − x̄, x̄ the minimiser of the condensed cost without constraints (zero if P was not
+    /// positive definite).
+    pub fn qp_shift(&self, stance: Stance) -> &[f64] {
+        self.problems[stance as usize].shift()
+    }
+    /// Clarabel's own primal solution y of the last solve of `stance` (x = y + x̄).
+    pub fn solver_primal(&self, stance: Stance) -> &[f64] {
+        self.problems[stance as usize].solver_primal()
+    }
+    /// The condensed QP's solution x = [u; λ_c of the stance feet] of the last solve of
+    /// `stance`'s problem (dim `stance.nx()`), unclamped, whatever that solve's status.
+    pub fn qp_primal(&self, stance: Stance) -> &[f64] {
+        self.problems[stance as usize].primal()
     }
     /// Resets the smoothing memory and the fallback (e.g. after a restart).
     pub fn reset(&mut self) {

@@ -3,6 +3,19 @@
 //! The condensed QP (see [`crate::osc`]) has variables x = [u (10); λ of each stance foot
 //! (6 per foot: front and rear point, x y z in the yaw frame)]. Its cost Hessian is dense and its
 //! constraints (input box, friction) are constant, so each tick only P and q change.
+//!
+//! **Shifted variable.** The condensed Hessian is badly conditioned (eigenvalues from ~1e-4, the
+//! internal-force and input regularisers, to ~1e6, the soft-contact term through the light feet's
+//! M⁻¹) and its q is large (‖q‖ ~ 5e5), so Clarabel's relative stopping tests (dual residual
+//! relative to ‖q‖) accept points whose λ_c is off by ~1 % of its size. The solver therefore sees
+//! the same problem in y = x − x̄, with x̄ = −P⁻¹q the unconstrained minimiser (one Cholesky of
+//! P): ½yᵀPy (q = 0) subject to A y + s = b − A x̄. Same optimum, exactly; the stopping tests then
+//! act on absolute quantities, and the solution agrees with the authors' full QP to ~1e-7
+//! (tests/condensed_vs_full.rs) in fewer iterations. If P is not positive definite (a zero
+//! regulariser in the settings), x̄ = 0 and the solver sees the unshifted problem.
+//!
+//! **No equilibration.** Clarabel computes its Ruiz scaling once at set-up and re-applies it to
+//! every update; at set-up P is a placeholder identity, so that scaling would fit the wrong matrix.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -49,6 +62,11 @@ pub(crate) struct ModeProblem {
     /// Upper-triangular P values in CSC order (column-major, rows 0..=c of each column c).
     p_values: Vec<f64>,
     q_values: Vec<f64>,
+    /// The shift x̄ of the last solve (solver variable y = x − x̄) and the shifted b it saw.
+    shift: Vec<f64>,
+    b_values: Vec<f64>,
+    /// The last solution x = y + x̄.
+    x_values: Vec<f64>,
     /// The problem's constraint matrix and right-hand side (fixed), kept for export and checks.
     pub a: CscMatrix<f64>,
     pub b: Vec<f64>,
@@ -65,6 +83,8 @@ fn solver_settings(s: &OscSettings) -> Result<DefaultSettings<f64>, OscError> {
         .tol_gap_rel(s.tol_gap)
         .tol_feas(s.tol_feas)
         .iterative_refinement_max_iter(3)
+        .equilibrate_enable(false)
+        .static_regularization_constant(1e-10)
         .build()
         .map_err(|e| OscError::Solver(e.to_string()))
 }
@@ -149,7 +169,8 @@ impl ModeProblem {
         let p = dense_upper(nx, p_values.clone());
         let q_values = vec![0.0; nx];
         let solver = DefaultSolver::new(&p, &q_values, &a, &b, &cones, solver_settings(s)?).map_err(|e| OscError::Solver(e.to_string()))?;
-        Ok(ModeProblem { nx, solver, p_values, q_values, a, b, cones })
+        let b_values = b.clone();
+        Ok(ModeProblem { nx, solver, p_values, q_values, shift: vec![0.0; nx], b_values, x_values: vec![0.0; nx], a, b, cones })
     }
 
     /// Loads the upper triangle of the leading nx × nx block of `p` and the first nx entries of
@@ -168,13 +189,34 @@ impl ModeProblem {
                 idx += 1;
             }
         }
-        for k in 0..n {
-            self.q_values[k] = q[k];
-        }
-        if self.p_values.iter().chain(self.q_values.iter()).any(|v| !v.is_finite()) {
+        if p.iter().chain(q.iter()).any(|v| !v.is_finite()) {
             return (QpStatus::NanInput, 0);
         }
-        if self.solver.update_P(&self.p_values).is_err() || self.solver.update_q(&self.q_values).is_err() {
+        // Shift to the unconstrained minimiser (module docs). The padding block of smaller modes
+        // is the identity with q = 0 there, so the full-size factorisation serves every mode.
+        self.shift.fill(0.0);
+        if let Some(chol) = nalgebra::Cholesky::new(*p) {
+            let xbar = chol.solve(&(-q));
+            for k in 0..n {
+                self.shift[k] = xbar[k];
+            }
+        }
+        for k in 0..n {
+            self.q_values[k] = q[k] + (0..n).map(|j| p[(k, j)] * self.shift[j]).sum::<f64>();
+        }
+        self.b_values.copy_from_slice(&self.b);
+        for j in 0..n {
+            for idx in self.a.colptr[j]..self.a.colptr[j + 1] {
+                self.b_values[self.a.rowval[idx]] -= self.a.nzval[idx] * self.shift[j];
+            }
+        }
+        if self.q_values.iter().chain(self.b_values.iter()).chain(self.shift.iter()).any(|v| !v.is_finite()) {
+            return (QpStatus::NanInput, 0);
+        }
+        if self.solver.update_P(&self.p_values).is_err()
+            || self.solver.update_q(&self.q_values).is_err()
+            || self.solver.update_b(&self.b_values).is_err()
+        {
             return (QpStatus::NumericalError, 0);
         }
         self.solver.solve();
@@ -191,7 +233,8 @@ impl ModeProblem {
         };
         x.fill(0.0);
         for k in 0..n {
-            x[k] = sol.x[k];
+            x[k] = sol.x[k] + self.shift[k];
+            self.x_values[k] = x[k];
         }
         if status.is_usable() && x.iter().any(|v| !v.is_finite()) {
             return (QpStatus::NumericalError, sol.iterations);
@@ -199,8 +242,24 @@ impl ModeProblem {
         (status, sol.iterations)
     }
 
-    /// The P values last loaded (upper triangle, CSC order) and q: the exact data the solver saw.
-    pub fn last_data(&self) -> (&[f64], &[f64]) {
-        (&self.p_values, &self.q_values)
+    /// The P values last loaded (upper triangle, CSC order), q and b: the exact data the solver
+    /// saw (in the shifted variable y = x − x̄).
+    pub fn last_data(&self) -> (&[f64], &[f64], &[f64]) {
+        (&self.p_values, &self.q_values, &self.b_values)
+    }
+
+    /// The shift x̄ of the last solve.
+    pub fn shift(&self) -> &[f64] {
+        &self.shift
+    }
+
+    /// The last solution x = y + x̄ (dim nx), whatever its status.
+    pub fn primal(&self) -> &[f64] {
+        &self.x_values
+    }
+
+    /// The solver's own last primal solution y (dim nx).
+    pub fn solver_primal(&self) -> &[f64] {
+        &self.solver.solution.x
     }
 }
