@@ -7,6 +7,10 @@
 //! * Error convention: X_true = Exp(ξ)·X̂ (right-invariant), b_true = b̂ + ζ; error-state order
 //!   [rot, vel, pos, contact_1, contact_2, gyro bias, accel bias] (indices in [`state`]).
 //! * Fixed-size storage: no heap allocation after [`Iekf::new`] (tested).
+//! * [`StateEstimator`] is what the controller runs at 2 kHz: it owns the [`Iekf`], a
+//!   [`ContactDetector`] (knee- and heel-spring deflections) and [`LegKinematics`] (rear contact
+//!   point relative to the IMU and its encoder-noise covariance, through `dynamics`), and maps one
+//!   [`SensorSample`] to an [`EstimatorOutput`] in the model's coordinates (q dim 23, v dim 22).
 //!
 //! # Example
 //! ```
