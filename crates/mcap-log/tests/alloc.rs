@@ -1,4 +1,5 @@
 //! The tick's side of logging allocates nothing: 10,000 `log` calls, counted per thread.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use common::{SettingsRecord, TickRecord, temp_path};

@@ -3,6 +3,7 @@
 //!
 //! The child is this test binary re-run on `child_logs_at_1khz` with `MCAP_LOG_CRASH_CHILD` set
 //! (without it that test returns at once). It prints how many ticks it has logged every 10 ticks.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use std::io::{BufRead, BufReader};

@@ -1,4 +1,5 @@
 //! The allocation-free JSON writer: valid JSON, exact round trip of floats, null for non-finite.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 use mcap_log::{JsonObject, write_f64s};
 
 #[test]

@@ -1,4 +1,5 @@
 //! Logger lifecycle: round trip of two channels, drop counting, typed errors, file summary.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use common::{SettingsRecord, TickRecord, read_lenient, temp_path};

@@ -6,6 +6,7 @@
 //! unpaced burst drops most records *by design* (the tick never waits) and checks only that
 //! every record is accounted for. Paced at 20 kHz — 20× the control rate — the writer keeps up
 //! with a 14× margin and nothing is dropped.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use std::time::{Duration, Instant};
