@@ -8,6 +8,7 @@
 //! (besides the one allocation per solve inside Clarabel's timers, see `docs/benchmarks.md`).
 #![warn(missing_docs)]
 
+mod log;
 mod record;
 mod settings;
 
@@ -18,6 +19,7 @@ use osc::cassie_objectives::{index, running_objectives};
 use osc::{Osc, OscInput, QpStatus, Reference, Stance};
 use thiserror::Error;
 
+pub use log::OBJECTIVE_NAMES;
 pub use record::{ObjectiveRecord, TickRecord};
 pub use settings::{CompositionSettings, ControllerSettings, ObjectiveGains, ProjectionWindow};
 
@@ -76,6 +78,8 @@ pub struct Controller {
     t_last: f64,
     contact_last: [bool; 2],
     touchdown_detected: [f64; 2],
+    /// Integral of the (sagittal, lateral) speed error in the yaw frame, times the gain (m/s).
+    speed_correction: Vector2<f64>,
     record: TickRecord,
 }
 
@@ -141,6 +145,7 @@ impl Controller {
             t_last: 0.0,
             contact_last: [true; 2],
             touchdown_detected: [f64::NEG_INFINITY; 2],
+            speed_correction: Vector2::zeros(),
             record: TickRecord::default(),
         })
     }
@@ -258,7 +263,14 @@ impl Controller {
         refs[index::PELVIS_ROTATION].ydot = heading.angular_velocity;
         // Swing feet: Raibert footstep (eq. 15) and a 3-knot spline from the liftoff position.
         let v_world = Vector2::new(v[0], v[1]);
-        let v_des = Vector2::new(cmd.vx, cmd.vy);
+        let v_yaw = Vector2::new(yaw_t[(0, 0)] * v[0] + yaw_t[(0, 1)] * v[1], yaw_t[(1, 0)] * v[0] + yaw_t[(1, 1)] * v[1]);
+        let k_i = comp.speed_integral_gain;
+        let lim = comp.speed_integral_limit;
+        for a in 0..2 {
+            let err = [cmd.vx, cmd.vy][a] - v_yaw[a];
+            self.speed_correction[a] = (self.speed_correction[a] + k_i[a] * err * dt).clamp(-lim, lim);
+        }
+        let v_des = Vector2::new(cmd.vx, cmd.vy) + self.speed_correction;
         let rs = &self.settings.references;
         for side in [Side::Left, Side::Right] {
             let k = side.index();
@@ -318,6 +330,7 @@ impl Controller {
         self.t_start = None;
         self.latched = [false; 2];
         self.touchdown_detected = [f64::NEG_INFINITY; 2];
+        self.speed_correction = Vector2::zeros();
         self.record = TickRecord::default();
         Ok(())
     }

@@ -131,7 +131,11 @@ impl TickRecord {
         self.solve_time = solve_time;
         for (k, (rep, r)) in osc.reports().iter().zip(refs).enumerate().take(self.objectives.len()) {
             let o = &mut self.objectives[k];
-            o.active = rep.active;
+            if !rep.active {
+                *o = ObjectiveRecord::default();
+                continue;
+            }
+            o.active = true;
             o.y_des = arr(&r.y);
             o.error = arr(&rep.eval.position_error);
             o.ydot = arr(&rep.eval.ydot);

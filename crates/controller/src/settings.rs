@@ -50,6 +50,12 @@ pub struct CompositionSettings {
     pub projection_window: ProjectionWindow,
     /// Control period (s), used for the command filter and fallback decay. Default 0.001.
     pub dt: f64,
+    /// Integral gain (1/s) on the (sagittal, lateral) speed error, added to the velocity command
+    /// the Raibert footstep sees: v_des' = v_des + k_i ∫(v_des − v) dt. It closes the steady-state
+    /// speed gap of the Raibert law (~20 % at 1 m/s without it). Default [0, 0] (the paper has none).
+    pub speed_integral_gain: [f64; 2],
+    /// Bound of the integral's contribution (m/s). Default 1.0.
+    pub speed_integral_limit: f64,
 }
 
 impl Default for CompositionSettings {
@@ -61,6 +67,8 @@ impl Default for CompositionSettings {
             rest_length: 0.85,
             projection_window: ProjectionWindow::Nominal,
             dt: 1e-3,
+            speed_integral_gain: [0.0, 0.0],
+            speed_integral_limit: 1.0,
         }
     }
 }
@@ -110,6 +118,12 @@ impl ControllerSettings {
         }
         if !(finite(c.rest_length) && c.rest_length > 0.3 && c.rest_length < 1.5) {
             return Err(ControllerError::Setting("controller.rest_length must be in (0.3, 1.5) m".into()));
+        }
+        if !(c.speed_integral_gain.iter().all(|x| finite(*x) && *x >= 0.0)
+            && finite(c.speed_integral_limit)
+            && c.speed_integral_limit >= 0.0)
+        {
+            return Err(ControllerError::Setting("controller.speed_integral_* must be finite and >= 0".into()));
         }
         if !finite(c.pelvis_lateral_offset) {
             return Err(ControllerError::Setting("controller.pelvis_lateral_offset must be finite".into()));

@@ -12,6 +12,7 @@ use crate::errors::{ModelError, SettingsError, vec_of};
 #[pyclass(module = "cassie_control", unsendable)]
 pub struct Controller {
     inner: controller::Controller,
+    log: Option<mcap_log::Logger<TickRecord>>,
 }
 
 fn status_name(s: osc::QpStatus) -> &'static str {
@@ -41,7 +42,7 @@ impl Controller {
         .map_err(|e| SettingsError::new_err(e.to_string()))?;
         let cassie = Cassie::shipped().map_err(|e| ModelError::new_err(e.to_string()))?;
         let inner = controller::Controller::new(cassie, s).map_err(|e| SettingsError::new_err(e.to_string()))?;
-        Ok(Controller { inner })
+        Ok(Controller { inner, log: None })
     }
 
     /// The shipped default settings (TOML text).
@@ -83,7 +84,34 @@ impl Controller {
         let v = vec_of("v", &v, 22)?;
         let cmd = fsm::Command { vx: command.0, vy: command.1, yaw_rate: command.2 };
         let (u, _) = self.inner.step(t, &q, &v, cmd, contacts.map(|(l, r)| [l, r]));
+        if let Some(log) = &self.log {
+            let t_ns = if t.is_finite() && t >= 0.0 { (t * 1e9) as u64 } else { 0 };
+            log.log(t_ns, self.inner.record());
+        }
         Ok(PyArray1::from_slice(py, &u))
+    }
+
+    /// Starts writing every tick's record to an MCAP file (topic `/controller/tick`, JSON
+    /// schema), from a writer thread; the tick only copies into a preallocated queue.
+    fn open_log(&mut self, path: std::path::PathBuf) -> PyResult<()> {
+        if self.log.is_some() {
+            return Err(SettingsError::new_err("a log is already open; close_log() first"));
+        }
+        let logger = mcap_log::Logger::<TickRecord>::create(&path, mcap_log::LoggerSettings::default())
+            .map_err(|e| SettingsError::new_err(format!("cannot open log {}: {e}", path.display())))?;
+        self.log = Some(logger);
+        Ok(())
+    }
+
+    /// Finishes the log; returns {"written": n, "dropped": n}.
+    fn close_log<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        if let Some(log) = self.log.take() {
+            let stats = log.finish().map_err(|e| SettingsError::new_err(format!("finishing the log: {e}")))?;
+            d.set_item("written", stats.written)?;
+            d.set_item("dropped", stats.dropped)?;
+        }
+        Ok(d)
     }
 
     /// The last tick's record as a dict of numbers and numpy arrays.

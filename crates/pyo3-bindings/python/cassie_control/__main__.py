@@ -16,6 +16,7 @@ from typing import Sequence
 COMMANDS: dict[str, tuple[str, str]] = {
     "crosscheck": ("cassie_control.crosscheck",
                    "compare the Rust dynamics with MuJoCo on random states (exit 1 on failure)"),
+    "run": ("cassie_control.run", "run Cassie in MuJoCo under the Rust controller; prints a JSON line"),
 }
 
 

@@ -46,6 +46,7 @@ class Result:
     strides: int = 0
     strides_with_flight: int = 0
     qp_failures: int = 0
+    log_dropped: int = 0
 
     def json(self) -> str:
         return json.dumps(dataclasses.asdict(self))
@@ -120,12 +121,12 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
              joint_map: dict[str, str] | None = None, on_tick: Callable | None = None,
              progress: bool = False, warmup: float = 2.0, keyframe: str = "stand",
              perturb: Callable[[mujoco.MjModel, mujoco.MjData, float], None] | None = None,
-             stop_on_fall: bool = True) -> Result:
+             stop_on_fall: bool = True, log: str | Path | None = None) -> Result:
     """Runs Cassie for ``duration`` s at the command (speed, lateral m/s, yaw rate rad/s).
 
     ``on_tick(t, controller, d)`` is called after every control tick (logging, plots);
     ``perturb(m, d, t)`` before every simulation step (terrain, pushes). Metrics of speed are taken
-    after ``warmup`` s.
+    after ``warmup`` s. ``log``: write every tick to this MCAP file (from Rust, off the loop).
     """
     m = mujoco.MjModel.from_xml_path(str(model or model_path("mjcf")))
     d = mujoco.MjData(m)
@@ -138,6 +139,9 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
         text = text + "\n[osc.projection]\nenabled = false\n" if "[osc.projection]" not in text else text.replace(
             "[osc.projection]\nenabled = true", "[osc.projection]\nenabled = false")
     ctrl = Controller(settings=text)
+    if log is not None:
+        Path(log).parent.mkdir(parents=True, exist_ok=True)
+        ctrl.open_log(str(log))
     jm = JointMap(m, joint_map)
     act = actuator_map(m, ctrl.motor_names, joint_map)
     sensor = ContactSensor(m)
@@ -152,7 +156,6 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
     fell_at = None
     xs, ts = [], []
     air = []  # per tick: both feet off the ground
-    modes = []
     failures = 0
     wall0 = time.perf_counter()
     u = np.zeros(10)
@@ -179,12 +182,12 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
             xs.append(d.qvel[jm.base_v:jm.base_v + 3].copy())
             ts.append(t)
         air.append(not (feet[0] or feet[1]))
-        modes.append(ctrl.record()["mode"] if False else 0)
         if bar is not None and k % 200 == 0:
             bar.update(200)
     if bar is not None:
         bar.close()
     wall = time.perf_counter() - wall0
+    log_stats = ctrl.close_log() if log is not None else {}
     sim_time = (k + 1) * CONTROL_DT
     vel = np.array(xs) if xs else np.zeros((1, 3))
     # Speeds in the heading frame of the run (yaw changes slowly): project world velocity.
@@ -215,4 +218,5 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
         strides=n_stride,
         strides_with_flight=int(with_flight),
         qp_failures=failures,
+        log_dropped=int(log_stats.get("dropped", 0)),
     )

@@ -1,0 +1,100 @@
+//! The tick record as an MCAP channel (`/controller/tick`, JSON), written by `mcap-log`'s writer
+//! thread: the tick only copies the record into a preallocated queue.
+
+use mcap_log::{JsonObject, LogRecord};
+use osc::cassie_objectives::index;
+
+use crate::record::TickRecord;
+
+/// Objective names in record order (`osc::cassie_objectives::index`).
+pub const OBJECTIVE_NAMES: [&str; index::COUNT] = [
+    "pelvis_trans_left_stance",
+    "pelvis_trans_right_stance",
+    "pelvis_rot",
+    "left_foot",
+    "right_foot",
+    "left_toe",
+    "right_toe",
+    "hip_yaw_left",
+    "hip_yaw_right",
+];
+
+const SCHEMA: &str = r#"{
+  "title": "cassie.ControllerTick",
+  "description": "One 1 kHz tick of the running controller. Objective values are in the pelvis yaw frame; unused axes are 0.",
+  "type": "object",
+  "properties": {
+    "t": {"type": "number", "description": "time (s)"},
+    "q": {"type": "array", "items": {"type": "number"}, "description": "configuration (23): pelvis pos, quat wxyz, 16 joints"},
+    "v": {"type": "array", "items": {"type": "number"}, "description": "velocity (22): pelvis lin (world), ang (body), 16 rates"},
+    "command": {"type": "array", "items": {"type": "number"}, "description": "filtered command vx, vy (m/s), yaw rate (rad/s)"},
+    "mode": {"type": "integer", "description": "0 LS, 1 LF, 2 RS, 3 RF"},
+    "alpha": {"type": "number", "description": "projection blend"},
+    "impact_foot": {"type": "integer", "description": "0 left, 1 right, -1 none"},
+    "u": {"type": "array", "items": {"type": "number"}, "description": "motor torques (N m), motor order"},
+    "qp_status": {"type": "integer", "description": "0 solved, 1 almost, 2 max iter, 3 infeasible, 4 numerical, 5 NaN input"},
+    "command_kind": {"type": "integer", "description": "0 QP, 1 decaying last good, 2 damping"},
+    "iterations": {"type": "integer"},
+    "solve_time": {"type": "number", "description": "OSC update wall time (s)"},
+    "objectives": {"type": "object", "additionalProperties": {
+      "type": "object",
+      "properties": {
+        "active": {"type": "boolean"},
+        "y_des": {"type": "array", "items": {"type": "number"}},
+        "error": {"type": "array", "items": {"type": "number"}},
+        "ydot": {"type": "array", "items": {"type": "number"}},
+        "ydot_des": {"type": "array", "items": {"type": "number"}},
+        "feedback_raw": {"type": "array", "items": {"type": "number"}},
+        "feedback_projected": {"type": "array", "items": {"type": "number"}},
+        "yddot_cmd": {"type": "array", "items": {"type": "number"}}
+      }}}
+  }
+}"#;
+
+impl LogRecord for TickRecord {
+    const TOPIC: &'static str = "/controller/tick";
+    const SCHEMA_NAME: &'static str = "cassie.ControllerTick";
+
+    fn json_schema() -> &'static str {
+        SCHEMA
+    }
+
+    fn write_json(&self, out: &mut Vec<u8>) {
+        let mut o = JsonObject::new(out);
+        o.f64("t", self.t)
+            .f64s("q", &self.q)
+            .f64s("v", &self.v)
+            .f64s("command", &self.command)
+            .u64("mode", u64::from(self.mode))
+            .f64("alpha", self.alpha)
+            .i64("impact_foot", i64::from(self.impact_foot))
+            .f64s("u", &self.u)
+            .u64("qp_status", u64::from(self.qp_status))
+            .u64("command_kind", u64::from(self.command_kind))
+            .u64("iterations", u64::from(self.iterations))
+            .f64("solve_time", self.solve_time);
+        o.end();
+        // Re-open the object to append the nested objectives (JsonObject writes flat objects).
+        out.pop();
+        out.extend_from_slice(b",\"objectives\":{");
+        for (k, (name, r)) in OBJECTIVE_NAMES.iter().zip(self.objectives.iter()).enumerate() {
+            if k > 0 {
+                out.push(b',');
+            }
+            out.push(b'"');
+            out.extend_from_slice(name.as_bytes());
+            out.extend_from_slice(b"\":");
+            let mut e = JsonObject::new(out);
+            e.bool("active", r.active)
+                .f64s("y_des", &r.y_des)
+                .f64s("error", &r.error)
+                .f64s("ydot", &r.ydot)
+                .f64s("ydot_des", &r.ydot_des)
+                .f64s("feedback_raw", &r.feedback_raw)
+                .f64s("feedback_projected", &r.feedback_projected)
+                .f64s("yddot_cmd", &r.yddot_cmd);
+            e.end();
+        }
+        out.extend_from_slice(b"}}");
+    }
+}
