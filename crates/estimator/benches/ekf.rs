@@ -2,6 +2,7 @@
 //! Results: see `crates/estimator/BENCHMARKS.md`
 //! (2026-12-13, estimator 0.1.0, Intel(R) Xeon(R) Processor, 2 cores: propagate 2.94 µs, propagate + correct 6.79 µs median).
 #![allow(missing_docs)] // criterion_group! generates undocumented items
+#![allow(clippy::expect_used)] // fixture setup
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use estimator::{ContactMeasurement, EkfSettings, EkfStatus, Iekf};

@@ -3,6 +3,7 @@
 //! `LegKinematics::update` alone. Results: see `crates/estimator/BENCHMARKS.md`
 //! (2026-12-13, estimator 0.1.0, Intel(R) Xeon(R) Processor, 2 cores, loaded: step 7.78 µs, legs 0.52 µs median).
 #![allow(missing_docs)] // criterion_group! generates undocumented items
+#![allow(clippy::expect_used)] // fixture setup
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use estimator::{EstimatorSettings, EstimatorStatus, LegKinematics, SensorSample, StateEstimator};

@@ -121,10 +121,10 @@ impl Iekf {
     /// this tick). Any invalid in-contact measurement rejects the whole call, state unchanged.
     pub fn correct(&mut self, feet: &[ContactMeasurement; MAX_CONTACTS]) -> EkfStatus {
         for (i, m) in feet.iter().enumerate() {
-            if m.in_contact {
-                if let Err(f) = m.check(i, self.settings.max_contact_distance) {
-                    return EkfStatus::RejectedMeasurement(f);
-                }
+            if m.in_contact
+                && let Err(f) = m.check(i, self.settings.max_contact_distance)
+            {
+                return EkfStatus::RejectedMeasurement(f);
             }
         }
         let mut x = self.state;

@@ -29,7 +29,7 @@ fn ten_thousand_ticks_allocate_nothing() {
         let a = Vector3::new(0.1, 0.0, 9.81);
         // Alternate stance: left on for 300 ticks, right on for 300 ticks, with double support.
         let phase = k % 600;
-        let knee = [if phase < 330 { -0.03 } else { 0.0 }, if phase >= 270 || phase < 30 { -0.03 } else { 0.0 }];
+        let knee = [if phase < 330 { -0.03 } else { 0.0 }, if !(30..270).contains(&phase) { -0.03 } else { 0.0 }];
         let flags = detector.update(knee, [-0.02, -0.02], [true, true]);
         let feet = [0, 1].map(|i| ContactMeasurement {
             in_contact: flags[i],
