@@ -8,7 +8,7 @@ use serde::Deserialize;
 use crate::error::{DtFault, EkfStatus, ImuFault, PoseFault};
 use crate::legs::{LegKinematics, NQ, NUM_JOINTS, NV};
 use crate::state::{Covariance, MAX_CONTACTS};
-use crate::{ContactDetector, EkfSettings, EstimatorError, Iekf, ImuState, PelvisState};
+use crate::{ContactDetector, ContactFusion, EkfSettings, EstimatorError, Iekf, ImuState, PelvisState};
 
 /// Settings of [`StateEstimator`]: the filter's plus the encoder noise.
 ///
@@ -276,10 +276,13 @@ impl StateEstimator {
     }
 
     /// One tick. `expected_contacts` is the gait FSM's expected contact per foot (used only by the
-    /// fusion modes of `ContactSettings::fusion`; `None` = not expected). Never panics; the
-    /// output is always finite. Allocation-free.
+    /// fusion modes of `ContactSettings::fusion`); `None` = no FSM information, the sensed flags
+    /// are used as they are in every mode. Never panics; the output is always finite.
+    /// Allocation-free.
     pub fn step(&mut self, s: &SensorSample, expected_contacts: Option<[bool; MAX_CONTACTS]>) -> EstimatorOutput {
-        let status = self.step_inner(s, expected_contacts.unwrap_or([false; MAX_CONTACTS]));
+        // Without FSM input, pick the neutral element of the fusion (true for AND, false for OR).
+        let neutral = self.settings.ekf.contact.fusion == ContactFusion::SensedAndExpected;
+        let status = self.step_inner(s, expected_contacts.unwrap_or([neutral; MAX_CONTACTS]));
         self.refresh_output(status);
         self.output
     }

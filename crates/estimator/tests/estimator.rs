@@ -186,3 +186,17 @@ fn settings_from_toml() {
     assert!(EstimatorSettings::from_toml_str("[ekf]\nmax_dt = 0.0").is_err());
     assert_eq!(EstimatorStatus::RejectedDt(DtFault::TooLarge).as_str(), "rejected_dt_too_large");
 }
+
+#[test]
+fn fsm_fusion_with_and_without_expected_contacts() {
+    let (q, j) = stand();
+    let mut s = EstimatorSettings::default();
+    s.ekf.contact.fusion = estimator::ContactFusion::SensedAndExpected;
+    let mut est = StateEstimator::new(cassie(), s).unwrap();
+    est.reset(&q, &[0.0; 22]);
+    est.step(&sample(0.0, j), None);
+    // No FSM input: the sensed flags are used.
+    assert_eq!(est.step(&sample(DT, j), None).contacts, [true, true]);
+    // The FSM says the right foot is in swing: AND fusion drops it.
+    assert_eq!(est.step(&sample(2.0 * DT, j), Some([true, false])).contacts, [true, false]);
+}
