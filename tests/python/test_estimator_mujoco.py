@@ -17,7 +17,9 @@ The harness ``run_estimator(model, data, step, duration, ...)`` takes any steppi
 (``step(model, data)`` must advance the simulation by exactly one ``mj_step``), so the issue's
 20 s running test can reuse it with the running controller as the callback. Here the robot stands
 (joint PD on the ``stand`` keyframe; it settles onto its springs and tips slowly forward, so the
-window is the first ``STAND_WINDOW`` seconds), and a second scenario holds the pelvis on a weld to
+window is the first ``STAND_WINDOW`` seconds; the feet touch down after ~58 ms as the springs load,
+and as the robot tips the heels rise ~2.6 cm while the springs stay loaded: the rear point is then
+not stationary, which is the main error source there), and a second scenario holds the pelvis on a weld to
 a mocap body moved along a known sway/bob trajectory with the feet on the ground.
 
 Run: /work/main/.venv/bin/pytest tests/python/test_estimator_mujoco.py -q -s  (prints the numbers)
