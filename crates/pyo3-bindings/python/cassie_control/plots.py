@@ -21,17 +21,21 @@ def impact_times(arrays: dict) -> np.ndarray:
     return t[1:][entered]
 
 
-def feedback_merit(arrays: dict, names=("left_foot", "right_foot", "pelvis_rot"), window=0.05, at=None) -> dict:
-    """Peak and RMS of |Kd(ẏ_des − ẏ)| within ±window of impacts, raw vs projected, per objective."""
+def feedback_merit(arrays: dict, names=("left_foot", "right_foot", "pelvis_rot"), window=0.05, at=None,
+                   warmup: float = 2.0) -> dict:
+    """Peak and RMS of |Kd(ẏ_des − ẏ)| within ±window of impacts (nominal ones unless ``at`` gives
+    others) after ``warmup`` s, raw vs projected, per objective (active ticks only)."""
     t = np.asarray(arrays["t"])
     impacts = impact_times(arrays) if at is None else np.asarray(at)
+    impacts = impacts[impacts >= warmup]
     near = np.zeros_like(t, dtype=bool)
     for ti in impacts:
         near |= np.abs(t - ti) <= window
     out = {}
     for n in names:
-        raw = np.linalg.norm(np.asarray(arrays[f"{n}.feedback_raw"]), axis=1)[near]
-        proj = np.linalg.norm(np.asarray(arrays[f"{n}.feedback_projected"]), axis=1)[near]
+        sel = near & np.asarray(arrays[f"{n}.active"]).astype(bool)
+        raw = np.linalg.norm(np.asarray(arrays[f"{n}.feedback_raw"]), axis=1)[sel]
+        proj = np.linalg.norm(np.asarray(arrays[f"{n}.feedback_projected"]), axis=1)[sel]
         if raw.size == 0:
             continue
         out[n] = {"raw_peak": float(raw.max()), "projected_peak": float(proj.max()),

@@ -193,13 +193,14 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
     # Speeds in the heading frame of the run (yaw changes slowly): project world velocity.
     mean_v = vel.mean(axis=0)
     air = np.array(air, dtype=bool)
+    # Strides after the warm-up, cut at the nominal touchdowns of the left foot.
     stride = 2 * 0.4  # nominal LS + LF + RS + RF (s)
-    n_stride = int(len(air) * CONTROL_DT / stride)
+    first = int(math.ceil(warmup / stride))
+    n_stride = max(0, int(len(air) * CONTROL_DT / stride) - first)
     with_flight = 0
-    for s in range(n_stride):
+    for s in range(first, first + n_stride):
         seg = air[int(s * stride / CONTROL_DT):int((s + 1) * stride / CONTROL_DT)]
-        # Longest both-feet-off interval in this stride.
-        best = run = 0
+        best = run = 0  # longest both-feet-off interval in this stride
         for a in seg:
             run = run + 1 if a else 0
             best = max(best, run)
