@@ -1,0 +1,98 @@
+//! The controller's settings, its behaviour on bad input, and its allocation count.
+
+use controller::{Controller, ControllerSettings, DEFAULT_SETTINGS};
+use fsm::{Command, Mode};
+use osc::QpStatus;
+
+#[global_allocator]
+static GLOBAL: alloc_counter::CountingAllocator = alloc_counter::CountingAllocator;
+
+fn stand() -> (Vec<f64>, Vec<f64>) {
+    let cassie = dynamics::Cassie::shipped().expect("model");
+    (cassie.keyframe("stand").expect("stand").to_vec(), vec![0.0; 22])
+}
+
+#[test]
+fn shipped_settings_load_and_bad_settings_are_named() {
+    let s = ControllerSettings::from_toml_str(DEFAULT_SETTINGS).expect("shipped settings");
+    assert_eq!(s.gait.stance_duration, 0.30);
+    assert_eq!(s.gait.flight_duration, 0.10);
+    assert_eq!(s.references.raibert.gains, [0.3, 0.6]);
+    for (bad, needle) in [
+        ("[gait]\nstance_duration = -0.3\n", "stance_duration"),
+        ("[osc]\nmu = 0.0\n", "mu"),
+        ("[controller]\ndt = 0.5\n", "dt"),
+        ("[objectives.no_such]\nkp = [1.0]\n", "no_such"),
+        ("[objectives.left_foot]\nkp = [1.0, 2.0, 3.0, 4.0]\n", "left_foot"),
+        ("[nonsense]\nx = 1\n", "nonsense"),
+    ] {
+        let err = ControllerSettings::from_toml_str(bad)
+            .and_then(|s| {
+                dynamics::Cassie::shipped()
+                    .map_err(|e| controller::ControllerError::Setting(e.to_string()))
+                    .and_then(|c| Controller::new(c, s))
+                    .map(|_| ())
+                    .and(Ok(ControllerSettings::default()))
+            })
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(err.contains(needle), "{bad:?} gave {err:?}");
+    }
+}
+
+#[test]
+fn gait_starts_in_left_stance_and_cycles() {
+    let mut c = Controller::shipped().expect("controller");
+    let (q, v) = stand();
+    let mut modes = Vec::new();
+    for k in 0..900 {
+        let (u, info) = c.step(k as f64 * 1e-3, &q, &v, Command::default(), None);
+        assert!(info.status.is_usable(), "tick {k}: {:?}", info.status);
+        assert!(u.iter().all(|x| x.is_finite()));
+        if modes.last() != Some(&info.mode) {
+            modes.push(info.mode);
+        }
+    }
+    assert_eq!(modes, vec![Mode::LeftStance, Mode::LeftFlight, Mode::RightStance, Mode::RightFlight, Mode::LeftStance]);
+}
+
+#[test]
+fn nan_state_falls_back_and_recovers() {
+    let mut c = Controller::shipped().expect("controller");
+    let (q, v) = stand();
+    let (good, _) = c.step(0.0, &q, &v, Command::default(), None);
+    let mut bad_q = q.clone();
+    bad_q[12] = f64::NAN;
+    let (u, info) = c.step(0.001, &bad_q, &v, Command::default(), None);
+    assert_eq!(info.status, QpStatus::NanInput);
+    assert!(u.iter().all(|x| x.is_finite()));
+    assert!(u.iter().zip(good.iter()).all(|(a, b)| a.abs() <= b.abs() + 1e-12), "fallback decays the last good input");
+    let (_, info) = c.step(0.002, &q, &v, Command::default(), None);
+    assert!(info.status.is_usable());
+    // Wrong lengths: no panic, fallback.
+    let (_, info) = c.step(0.003, &q[..20], &v, Command::default(), None);
+    assert_eq!(info.status, QpStatus::NanInput);
+    // Time going backwards is an unusable tick, not a panic.
+    let (_, info) = c.step(0.0015, &q, &v, Command::default(), None);
+    assert_eq!(info.status, QpStatus::NanInput);
+}
+
+#[test]
+fn a_tick_allocates_only_inside_clarabel() {
+    let mut c = Controller::shipped().expect("controller");
+    let (q, v) = stand();
+    // Warm up through every mode: each mode's solver allocates on its first solve.
+    for k in 0..900 {
+        c.step(k as f64 * 1e-3, &q, &v, Command { vx: 0.5, vy: 0.0, yaw_rate: 0.1 }, Some([true, false]));
+    }
+    let n = 1000;
+    alloc_counter::reset();
+    alloc_counter::arm();
+    for k in 900..900 + n {
+        c.step(k as f64 * 1e-3, &q, &v, Command { vx: 0.5, vy: 0.0, yaw_rate: 0.1 }, Some([k % 300 < 150, k % 300 >= 150]));
+    }
+    alloc_counter::disarm();
+    // Clarabel 0.11.1's solve() allocates exactly once per call (its timers; docs/benchmarks.md).
+    assert_eq!(alloc_counter::count(), n);
+}
