@@ -17,6 +17,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "crosscheck": ("cassie_control.crosscheck",
                    "compare the Rust dynamics with MuJoCo on random states (exit 1 on failure)"),
     "run": ("cassie_control.run", "run Cassie in MuJoCo under the Rust controller; prints a JSON line"),
+    "speed-table": ("cassie_control.experiments",
+                    "commanded vs achieved speed over the range, projection on/off; rewrites docs/experiments.md"),
 }
 
 

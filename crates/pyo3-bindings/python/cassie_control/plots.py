@@ -128,3 +128,35 @@ class Recorder:
             for i, f in enumerate(fields):
                 out[f"{name}.{f}"] = vals[:, i, :]
         return out
+
+
+def plot_fig4(arrays: dict, path: str | Path, window: float = 0.1, warmup: float = 2.0) -> Path:
+    """The paper's Fig. 4: velocity feedback Kd(ẏ_des − ẏ) of the swing foot and the pelvis
+    orientation around each nominal touchdown, raw vs projected, aligned on the touchdown."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.asarray(arrays["t"])
+    impacts = impact_times(arrays)
+    impacts = impacts[(impacts >= warmup) & (impacts <= t[-1] - window)]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=False)
+    for ax, names, title in ((axes[0], ("left_foot", "right_foot"), "swing feet"), (axes[1], ("pelvis_rot",), "pelvis orientation")):
+        for ti in impacts:
+            sel = np.abs(t - ti) <= window
+            for n in names:
+                act = np.asarray(arrays[f"{n}.active"]).astype(bool) & sel
+                raw = np.linalg.norm(np.asarray(arrays[f"{n}.feedback_raw"]), axis=1)
+                proj = np.linalg.norm(np.asarray(arrays[f"{n}.feedback_projected"]), axis=1)
+                ax.plot((t[act] - ti) * 1e3, raw[act], color="0.6", lw=0.7)
+                ax.plot((t[act] - ti) * 1e3, proj[act], color="C3", lw=0.9)
+        ax.axvspan(-50, 50, color="C0", alpha=0.08)
+        ax.set_title(f"{title}: raw (grey) vs projected (red)")
+        ax.set_xlabel("time from nominal touchdown (ms)")
+        ax.set_ylabel("|Kd(ẏ_des − ẏ)|")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

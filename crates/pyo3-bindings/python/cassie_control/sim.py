@@ -121,12 +121,18 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
              joint_map: dict[str, str] | None = None, on_tick: Callable | None = None,
              progress: bool = False, warmup: float = 2.0, keyframe: str = "stand",
              perturb: Callable[[mujoco.MjModel, mujoco.MjData, float], None] | None = None,
-             stop_on_fall: bool = True, log: str | Path | None = None) -> Result:
+             stop_on_fall: bool = True, log: str | Path | None = None,
+             observer: Callable | None = None, controller_time_offset: float = 0.0) -> Result:
     """Runs Cassie for ``duration`` s at the command (speed, lateral m/s, yaw rate rad/s).
 
     ``on_tick(t, controller, d)`` is called after every control tick (logging, plots);
     ``perturb(m, d, t)`` before every simulation step (terrain, pushes). Metrics of speed are taken
     after ``warmup`` s. ``log``: write every tick to this MCAP file (from Rust, off the loop).
+    ``observer``: an object with ``start(m, d)`` and ``observe(m, d, t, q, v) -> (q, v)`` that
+    replaces the true state the controller sees (e.g. the state estimator fed by simulated
+    sensors; it is called every control tick with the true state, which it may ignore).
+    ``controller_time_offset``: added to the time the controller sees (shifts the FSM clock
+    against the real touchdowns).
     """
     m = mujoco.MjModel.from_xml_path(str(model or model_path("mjcf")))
     d = mujoco.MjData(m)
@@ -159,11 +165,14 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
     failures = 0
     wall0 = time.perf_counter()
     u = np.zeros(10)
+    if observer is not None:
+        observer.start(m, d)
     for k in range(n_ticks):
         t = k * CONTROL_DT
         jm.state(d, q, v)
         feet, other = sensor.read(d)
-        u = ctrl.step(t, q, v, (speed, lateral, yaw_rate), contacts=(feet[0], feet[1]))
+        q_c, v_c = (q, v) if observer is None else observer.observe(m, d, t, q, v)
+        u = ctrl.step(t + controller_time_offset, q_c, v_c, (speed, lateral, yaw_rate), contacts=(feet[0], feet[1]))
         if ctrl.last_status() not in ("solved", "almost_solved"):
             failures += 1
         d.ctrl[act] = u

@@ -1,0 +1,117 @@
+"""``python -m cassie_control speed-table``: commanded vs achieved speed over the gait's range.
+
+Runs every condition (sagittal speeds, lateral, turning) with the projection on and off, in a
+process pool over the machine's cores, writes one JSON line per run to ``--out`` and rewrites the
+``speed-table`` section of ``docs/experiments.md`` (between its markers) with the table, the
+command and the date. Also writes the Fig. 4 reproduction (``--fig4``) from a logged 1 m/s run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import os
+import re
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+SPEEDS = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+EXTRA = [(0.5, 0.3, 0.0), (0.5, -0.3, 0.0), (1.0, 0.0, 0.5)]
+DOC = Path(__file__).resolve().parents[4] / "docs" / "experiments.md"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--duration", type=float, default=30.0, help="simulated time per run (s)")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--out", type=Path, default=Path("out/speed_table.jsonl"))
+    p.add_argument("--doc", type=Path, default=DOC, help="markdown file whose speed-table section is rewritten")
+    p.add_argument("--fig4", type=Path, default=Path("docs/fig4.png"), help="Fig. 4 PNG (1 m/s, logged run)")
+    p.add_argument("--no-doc", action="store_true", help="do not touch the markdown file")
+
+
+def _run(cond: tuple[float, float, float, bool], duration: float) -> dict:
+    from .sim import simulate
+    speed, lateral, yaw, proj = cond
+    r = simulate(duration=duration, speed=speed, lateral=lateral, yaw_rate=yaw, projection=proj)
+    d = json.loads(r.json())
+    d["projection"] = proj
+    return d
+
+
+def conditions() -> list[tuple[float, float, float, bool]]:
+    base = [(s, 0.0, 0.0) for s in SPEEDS] + EXTRA
+    return [(s, l, y, p) for (s, l, y) in base for p in (True, False)]
+
+
+def table(rows: list[dict]) -> str:
+    def key(r):
+        c = r["command"]
+        return (c[2] != 0, c[1] != 0, c[1], c[0], not r["projection"])
+    lines = ["| command vx, vy (m/s), yaw rate (rad/s) | projection | fell (s) | achieved vx | achieved vy | strides with flight |",
+             "|---|---|---|---|---|---|"]
+    for r in sorted(rows, key=key):
+        c = r["command"]
+        fell = f"**fell at {r['time_to_fall']:.1f}**" if r["fell"] else "no"
+        lines.append(f"| {c[0]:.1f}, {c[1]:+.1f}, {c[2]:.1f} | {'on' if r['projection'] else 'off'} | {fell} | "
+                     f"{r['mean_speed']:.2f} | {r['mean_lateral_speed']:+.2f} | {r['strides_with_flight']}/{r['strides']} |")
+    return "\n".join(lines)
+
+
+def rewrite_section(doc: Path, name: str, body: str) -> None:
+    start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
+    text = doc.read_text() if doc.exists() else "# Experiments\n"
+    block = f"{start}\n{body}\n{end}"
+    if start in text and end in text:
+        text = re.sub(re.escape(start) + ".*?" + re.escape(end), lambda _: block, text, flags=re.S)
+    else:
+        text = text.rstrip() + "\n\n" + block + "\n"
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    doc.write_text(text)
+
+
+def fig4(path: Path, duration: float = 10.0) -> dict:
+    """Logged 1 m/s runs with the projection on; the figure and the figure of merit."""
+    import tempfile
+    from .plots import arrays_from_log, feedback_merit, plot_fig4
+    from .sim import simulate
+    with tempfile.TemporaryDirectory() as tmp:
+        log = Path(tmp) / "fig4.mcap"
+        simulate(duration=duration, speed=1.0, log=log)
+        arrays = arrays_from_log(log)
+    plot_fig4(arrays, path)
+    return feedback_merit(arrays)
+
+
+def main(args: argparse.Namespace) -> int:
+    conds = conditions()
+    rows = []
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        tqdm = None
+    with ProcessPoolExecutor(max_workers=args.workers) as pool, args.out.open("w") as f:
+        futs = [pool.submit(_run, c, args.duration) for c in conds]
+        it = as_completed(futs)
+        if tqdm is not None:
+            it = tqdm(it, total=len(futs), unit="run")
+        for fut in it:
+            r = fut.result()
+            rows.append(r)
+            f.write(json.dumps(r) + "\n")
+    merit = fig4(args.fig4)
+    body = [f"Command: `python -m cassie_control speed-table --duration {args.duration:g}` "
+            f"({_dt.date.today().isoformat()}; {args.duration:g} s per run, speed command ramped at 0.5 m/s², "
+            "speeds averaged after 2 s; the shipped `config/controller.toml`).", "", table(rows), "",
+            f"Fig. 4 reproduction (`{args.fig4}`, 1.0 m/s, 10 s, projection on): peak and RMS of "
+            "|Kd(ẏ_des − ẏ)| within ±50 ms of nominal touchdowns, raw vs projected:", "",
+            "| objective | raw peak | projected peak | raw RMS | projected RMS |", "|---|---|---|---|---|"]
+    for n, m in merit.items():
+        body.append(f"| {n} | {m['raw_peak']:.2f} | {m['projected_peak']:.2f} | {m['raw_rms']:.2f} | {m['projected_rms']:.2f} |")
+    if not args.no_doc:
+        rewrite_section(args.doc, "speed-table", "\n".join(body))
+    print(table(rows))
+    print(json.dumps(merit))
+    return 0
