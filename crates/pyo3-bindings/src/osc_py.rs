@@ -44,9 +44,17 @@ fn friction_of(name: &str) -> PyResult<FrictionModel> {
 }
 
 fn build(friction: FrictionModel) -> PyResult<(Cassie, Osc, Data)> {
+    build_with(friction, None)
+}
+
+fn build_with(friction: FrictionModel, tol: Option<f64>) -> PyResult<(Cassie, Osc, Data)> {
     let cassie = Cassie::shipped().map_err(|e| ModelError::new_err(e.to_string()))?;
     let objectives = running_objectives(&cassie).map_err(|e| SettingsError::new_err(e.to_string()))?;
-    let settings = OscSettings { friction, ..OscSettings::default() };
+    let mut settings = OscSettings { friction, ..OscSettings::default() };
+    if let Some(t) = tol {
+        settings.tol_gap = t;
+        settings.tol_feas = t;
+    }
     let osc = Osc::new(&cassie, settings, objectives).map_err(|e| SettingsError::new_err(e.to_string()))?;
     let data = Data::new(&cassie.model);
     Ok((cassie, osc, data))
@@ -138,11 +146,12 @@ fn export<'py>(py: Python<'py>, osc: &Osc, stance: Stance) -> PyResult<Bound<'py
 /// `A_indices`, `A_indptr`, `A_shape`: A in CSC; `b`; `cones`: list of (kind, dim) with kind in
 /// "zero", "nonnegative", "second_order", in row order; Clarabel's form A y + s = b, s ∈ cones,
 /// cost ½yᵀPy + qᵀy), Clarabel's solution `y`, the shift `shift` and `x` = y + shift = [u; λ_c],
-/// plus `status`, `iterations`, `u` (the command), `mode`, `alpha`.
+/// plus `status`, `iterations`, `u` (the command), `mode`, `alpha`. `tol` overrides the
+/// shipped `tol_gap` and `tol_feas` (1e-7).
 #[pyfunction]
-#[pyo3(signature = (seed, friction = "pyramid"))]
-fn osc_problem_data<'py>(py: Python<'py>, seed: u64, friction: &str) -> PyResult<Bound<'py, PyList>> {
-    let (cassie, mut osc, mut data) = build(friction_of(friction)?)?;
+#[pyo3(signature = (seed, friction = "pyramid", tol = None))]
+fn osc_problem_data<'py>(py: Python<'py>, seed: u64, friction: &str, tol: Option<f64>) -> PyResult<Bound<'py, PyList>> {
+    let (cassie, mut osc, mut data) = build_with(friction_of(friction)?, tol)?;
     let mut rng = SplitMix(seed);
     let out = PyList::empty(py);
     for (mode, stance, alpha, impact) in
