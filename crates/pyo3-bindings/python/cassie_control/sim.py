@@ -182,6 +182,8 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
             if perturb is not None:
                 perturb(m, d, d.time)
             mujoco.mj_step(m, d)
+            if observer is not None and hasattr(observer, "sim_step"):
+                observer.sim_step(m, d)  # e.g. the 2 kHz state estimator (cassie_control.estimation)
         pelvis = d.xpos[jm.base_body]
         if fell_at is None and (pelvis[2] < FALL_HEIGHT or other or not np.all(np.isfinite(d.qpos))):
             fell_at = t
