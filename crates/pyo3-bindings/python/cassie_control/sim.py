@@ -97,7 +97,9 @@ class ContactSensor:
     def __init__(self, m: mujoco.MjModel):
         self.floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
         self.feet = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{s}") for s in ("left", "right")]
-        self.terrain: set[int] = {self.floor}
+        # The floor, plus every geom whose name starts with "terrain" (e.g. mocap footholds).
+        self.terrain: set[int] = {self.floor} | {
+            g for g in range(m.ngeom) if (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "").startswith("terrain")}
 
     def read(self, d: mujoco.MjData) -> tuple[list[bool], bool]:
         feet = [False, False]
@@ -117,12 +119,12 @@ class ContactSensor:
 
 
 def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, yaw_rate: float = 0.0,
-             projection: bool = True, settings: str | None = None, model: str | Path | None = None,
+             projection: bool = True, settings: str | None = None, model: str | Path | mujoco.MjModel | None = None,
              joint_map: dict[str, str] | None = None, on_tick: Callable | None = None,
              progress: bool = False, warmup: float = 2.0, keyframe: str = "stand",
              perturb: Callable[[mujoco.MjModel, mujoco.MjData, float], None] | None = None,
              stop_on_fall: bool = True, log: str | Path | None = None,
-             observer: Callable | None = None, controller_time_offset: float = 0.0) -> Result:
+             observer: Callable | None = None, controller_time_offset: float | Callable[[float], float] = 0.0) -> Result:
     """Runs Cassie for ``duration`` s at the command (speed, lateral m/s, yaw rate rad/s).
 
     ``on_tick(t, controller, d)`` is called after every control tick (logging, plots);
@@ -132,9 +134,12 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
     replaces the true state the controller sees (e.g. the state estimator fed by simulated
     sensors; it is called every control tick with the true state, which it may ignore).
     ``controller_time_offset``: added to the time the controller sees (shifts the FSM clock
-    against the real touchdowns).
+    against the real touchdowns); a function of t gives a time-varying offset (a constant one is
+    absorbed by the controller, whose clock starts at its first tick). ``model``: a path, or an
+    already compiled ``MjModel`` (e.g. built with ``mujoco.MjSpec``; geoms named ``terrain*``
+    count as floor for the contact sensor and the fall detector).
     """
-    m = mujoco.MjModel.from_xml_path(str(model or model_path("mjcf")))
+    m = model if isinstance(model, mujoco.MjModel) else mujoco.MjModel.from_xml_path(str(model or model_path("mjcf")))
     d = mujoco.MjData(m)
     key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, keyframe)
     if key >= 0:
@@ -172,7 +177,7 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
         jm.state(d, q, v)
         feet, other = sensor.read(d)
         q_c, v_c = (q, v) if observer is None else observer.observe(m, d, t, q, v)
-        u = ctrl.step(t + controller_time_offset, q_c, v_c, (speed, lateral, yaw_rate), contacts=(feet[0], feet[1]))
+        u = ctrl.step(t + (controller_time_offset(t) if callable(controller_time_offset) else controller_time_offset), q_c, v_c, (speed, lateral, yaw_rate), contacts=(feet[0], feet[1]))
         if ctrl.last_status() not in ("solved", "almost_solved"):
             failures += 1
         d.ctrl[act] = u
