@@ -298,7 +298,17 @@ impl Controller {
                 refs[toe_obj].y.x = toe_target(q[v_index + 1], &rear, &front);
             }
         }
-        // Hip yaw held at zero: the default reference.
+        // Hip yaw: zero when going straight. To turn at ω, each foot lands yawed by +ω·T_s/2
+        // relative to the pelvis and the stance hip unwinds at −ω while the pelvis turns over it
+        // (a hip yaw of +δ yaws the foot by +δ, both legs); the authors hold zero.
+        let ts = self.settings.gait.stance_duration;
+        let omega = cmd.yaw_rate;
+        for side in [Side::Left, Side::Right] {
+            let obj = if side == Side::Left { index::LEFT_HIP_YAW } else { index::RIGHT_HIP_YAW };
+            let (y, yd) = if out.mode.in_contact(side) { (omega * (0.5 * ts - out.time_in_mode), -omega) } else { (0.5 * omega * ts, 0.0) };
+            refs[obj].y.x = y.clamp(-0.35, 0.35);
+            refs[obj].ydot.x = yd;
+        }
 
         // Projection window.
         let (alpha, impact_foot) = match comp.projection_window {

@@ -52,6 +52,11 @@ class Result:
         return json.dumps(dataclasses.asdict(self))
 
 
+def _body_z_world(w: float, x: float, y: float, z: float) -> np.ndarray:
+    """World z axis in the body frame (third row of R): ω_body · this = world yaw rate."""
+    return np.array([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
+
+
 class JointMap:
     """Maps a MuJoCo model's joints and actuators onto the controller's order."""
 
@@ -165,7 +170,8 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
         from tqdm import tqdm
         bar = tqdm(total=n_ticks, unit="tick", mininterval=0.5, leave=False)
     fell_at = None
-    xs, ts = [], []
+    xs: list[tuple[float, float, float]] = []
+    ts: list[float] = []
     air = []  # per tick: both feet off the ground
     failures = 0
     wall0 = time.perf_counter()
@@ -195,7 +201,12 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
             if stop_on_fall:
                 break
         if t >= warmup:
-            xs.append(d.qvel[jm.base_v:jm.base_v + 3].copy())
+            # Pelvis velocity in its heading (yaw) frame, and the yaw rate (world z).
+            w, x, y, z = d.qpos[jm.base_q + 3:jm.base_q + 7]
+            yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+            vw = d.qvel[jm.base_v:jm.base_v + 3]
+            c, s_ = math.cos(yaw), math.sin(yaw)
+            xs.append((c * vw[0] + s_ * vw[1], -s_ * vw[0] + c * vw[1], d.qvel[jm.base_v + 3:jm.base_v + 6] @ _body_z_world(w, x, y, z)))
             ts.append(t)
         air.append(not (feet[0] or feet[1]))
         if bar is not None and k % 200 == 0:
@@ -205,9 +216,8 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
     wall = time.perf_counter() - wall0
     log_stats = ctrl.close_log() if log is not None else {}
     sim_time = (k + 1) * CONTROL_DT
-    vel = np.array(xs) if xs else np.zeros((1, 3))
-    # Speeds in the heading frame of the run (yaw changes slowly): project world velocity.
-    mean_v = vel.mean(axis=0)
+    vel = np.array(xs, dtype=float) if xs else np.zeros((1, 3))
+    mean_v = vel.mean(axis=0)  # (sagittal, lateral) in the heading frame, yaw rate
     air = np.array(air, dtype=bool)
     # Strides after the warm-up, cut at the nominal touchdowns of the left foot.
     stride = 2 * 0.4  # nominal LS + LF + RS + RF (s)
@@ -221,7 +231,7 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
             run = run + 1 if a else 0
             best = max(best, run)
         with_flight += best * CONTROL_DT >= 0.05
-    mean_speed = float(np.hypot(mean_v[0], mean_v[1]) * (1 if mean_v[0] >= 0 else -1)) if abs(yaw_rate) > 0 else float(mean_v[0])
+    mean_speed = float(mean_v[0])
     return Result(
         fell=fell_at is not None,
         time_to_fall=fell_at,
@@ -232,6 +242,7 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
         duration=float(sim_time),
         command=(speed, lateral, yaw_rate),
         mean_lateral_speed=float(mean_v[1]),
+        mean_yaw_rate=float(mean_v[2]),
         strides=n_stride,
         strides_with_flight=int(with_flight),
         qp_failures=failures,
