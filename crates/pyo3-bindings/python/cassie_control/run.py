@@ -29,6 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot", type=Path, help="write tracking, torque and Fig. 4 feedback plots to this PNG")
     p.add_argument("--video", type=Path, help="render an MP4 (needs an OpenGL platform, e.g. MUJOCO_GL=egl)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--estimator", action="store_true",
+                   help="the controller sees the state estimator (noisy simulated IMU + encoders), not the true state; "
+                        "prints the estimation errors (JSON) to stderr")
 
 
 def _joint_map(path: Path | None) -> dict[str, str] | None:
@@ -62,10 +65,16 @@ def main(args: argparse.Namespace) -> int:
         for h in hooks:
             h(t, ctrl, d)
 
+    observer = None
+    if args.estimator:
+        from .estimation import EstimatorObserver
+        observer = EstimatorObserver(noise=True)
     result = sim.simulate(duration=args.duration, speed=args.speed, lateral=args.lateral, yaw_rate=args.yaw_rate,
                           projection=not args.no_projection, settings=settings, model=args.model,
                           joint_map=_joint_map(args.joint_map), on_tick=on_tick if hooks else None,
-                          progress=not args.quiet, log=args.log)
+                          progress=not args.quiet, log=args.log, observer=observer)
+    if observer is not None:
+        print(f"estimator: {json.dumps(observer.summary())}", file=sys.stderr)
     if args.log:
         print(f"log: {args.log} ({result.log_dropped} records dropped)", file=sys.stderr)
     if video is not None:
