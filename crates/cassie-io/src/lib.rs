@@ -1,1 +1,20 @@
-//! placeholder
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+
+pub mod diagnostic;
+pub mod model;
+pub mod seq;
+pub mod transport;
+pub mod types;
+pub mod validate;
+pub mod wire;
+
+pub use model::{Imu, JointState, TorqueError};
+pub use seq::{HeaderInfo, HeaderState, PacketHeader, SeqStatus};
+pub use transport::mock::{MockController, MockRobot};
+pub use transport::shm::{RobotInMsg, RobotOutMsg, ShmController, ShmRobot, ShmSettings};
+pub use transport::udp::{UdpController, UdpRobot, UdpSettings};
+pub use transport::{ControllerTransport, LinkStats, Received, RobotTransport, SetupError, TransportError};
+pub use types::*;
+pub use validate::{DecodeError, Field, OutLimits};
+pub use wire::{CASSIE_OUT_PACKED_LEN, CASSIE_USER_IN_PACKED_LEN};
