@@ -12,7 +12,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use crate::Iekf;
 use crate::error::{EkfStatus, MeasurementFault};
-use crate::state::{CONTACT, Covariance, DIM, ErrorVector, ImuState, MAX_CONTACTS, POS};
+use crate::state::{CONTACT, Covariance, DIM, ErrorVector, ImuState, MAX_CONTACTS, POS, ROT};
 
 /// One foot's leg-kinematics input to [`Iekf::correct`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -114,11 +114,42 @@ fn kalman_update<const M: usize>(
     Some((delta, out))
 }
 
+/// Scalar Kalman update of a measurement `z ≈ H ξ + n`, n ~ N(0, r), H given by its nonzero
+/// entries (index, value); Joseph form `P − K cᵀ − c Kᵀ + s K Kᵀ` with c = P Hᵀ, s = H P Hᵀ + r.
+/// Returns false (nothing changed) if s is not positive.
+fn scalar_update(x: &mut ImuState, p: &mut Covariance, h: &[(usize, f64)], z: f64, r: f64) -> bool {
+    let mut c = ErrorVector::zeros();
+    for &(j, hj) in h {
+        c += p.column(j) * hj;
+    }
+    let s = h.iter().map(|&(j, hj)| hj * c[j]).sum::<f64>() + r;
+    if !(s.is_finite() && s > 0.0) {
+        return false;
+    }
+    let k = c / s;
+    x.retract(&(k * z));
+    let kc = k * c.transpose();
+    let mut p1 = *p - kc - kc.transpose();
+    p1.ger(s, &k, &k, 1.0);
+    *p = (p1 + p1.transpose()) * 0.5;
+    true
+}
+
+/// Flat-ground prior on contact `i` (active): its world height is `height` ± `std`. With
+/// X_true = Exp(ξ)X̂, d_true ≈ d̂ + ξ_R × d̂ + ξ_d, so the innovation `height − d̂_z` has
+/// H = [d̂_y, −d̂_x, 0] at ξ_R and e_z at ξ_{d_i}.
+fn ground_update(x: &mut ImuState, p: &mut Covariance, i: usize, height: f64, std: f64) -> bool {
+    let d = x.contacts[i];
+    let h = [(ROT, d.y), (ROT + 1, -d.x), (CONTACT[i] + 2, 1.0)];
+    scalar_update(x, p, &h, height - d.z, std * std)
+}
+
 impl Iekf {
     /// Correct with leg kinematics and manage contacts, in this order: feet that lifted off are
     /// marginalised out; feet that stay in contact give one stacked right-invariant update
-    /// (Joseph form); feet that touched down are augmented at p + R p_rel (no update from them
-    /// this tick). Any invalid in-contact measurement rejects the whole call, state unchanged.
+    /// (Joseph form); feet that touched down are augmented at p + R p_rel (no leg update from
+    /// them this tick) and, if `ground_height_std > 0`, their height is measured as
+    /// `ground_height` (the flat-ground prior). Any invalid in-contact measurement rejects the whole call, state unchanged.
     pub fn correct(&mut self, feet: &[ContactMeasurement; MAX_CONTACTS]) -> EkfStatus {
         for (i, m) in feet.iter().enumerate() {
             if m.in_contact
@@ -156,6 +187,10 @@ impl Iekf {
         for i in 0..MAX_CONTACTS {
             if !x.active[i] && feet[i].in_contact {
                 augment_contact(&mut x, &mut p, i, &feet[i]);
+                let g = self.settings.ground_height_std;
+                if g > 0.0 && !ground_update(&mut x, &mut p, i, self.settings.ground_height, g) {
+                    return EkfStatus::NumericalFailure;
+                }
             }
         }
         if !x.is_finite() || !p.iter().all(|v| v.is_finite()) {

@@ -86,6 +86,13 @@ pub struct EkfSettings {
     /// Subtract the estimated gyro bias from the angular velocity in the output. Default true
     /// (the authors output the raw gyro).
     pub output_bias_corrected_gyro: bool,
+    /// Flat-ground prior (not in the authors' filter; 0 = off, the default): on touchdown, the new
+    /// contact point's world height is measured as `ground_height` with this std (m). Height is
+    /// unobservable from IMU + leg kinematics alone; on known flat ground this bounds its drift
+    /// (the rear point is not stationary during stance: the foot rolls and the heel lifts).
+    pub ground_height_std: f64,
+    /// World height of the rear contact point when the foot is on the ground (m). Default 0.
+    pub ground_height: f64,
     /// Contact detection.
     pub contact: ContactSettings,
 }
@@ -111,6 +118,8 @@ impl Default for EkfSettings {
             imu_position_in_pelvis: [0.03155, 0.0, -0.07996],
             imu_rotation_in_pelvis: [1.0, 0.0, 0.0, 0.0],
             output_bias_corrected_gyro: true,
+            ground_height_std: 0.0,
+            ground_height: 0.0,
             contact: ContactSettings::default(),
         }
     }
@@ -154,6 +163,8 @@ impl EkfSettings {
         check(pos(self.max_gyro), "max_gyro", "must be finite and > 0")?;
         check(pos(self.max_accel), "max_accel", "must be finite and > 0")?;
         check(pos(self.max_contact_distance), "max_contact_distance", "must be finite and > 0")?;
+        check(nonneg(self.ground_height_std), "ground_height_std", "must be finite and >= 0 (0 = off)")?;
+        check(self.ground_height.is_finite(), "ground_height", "must be finite")?;
         check(self.imu_position_in_pelvis.iter().all(|x| x.is_finite()), "imu_position_in_pelvis", "must be finite")?;
         let q = &self.imu_rotation_in_pelvis;
         let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();

@@ -146,3 +146,61 @@ fn liftoff_removes_contact_and_keeps_other_blocks() {
     assert_eq!(a.covariance(), b.covariance());
     assert_eq!(a.state(), b.state());
 }
+
+/// The flat-ground prior (`ground_height_std > 0`): on touchdown, after the augmentation, one
+/// scalar update of the new contact's height. Checked against a dense textbook EKF update whose
+/// H is taken by finite differences of d_z(Exp(ξ)X̂); off (the default) changes nothing.
+#[test]
+fn ground_prior_on_touchdown_matches_dense_scalar_update() {
+    let (height, std) = (0.02, 0.005);
+    let on = EkfSettings { ground_height_std: std, ground_height: height, ..EkfSettings::default() };
+    let mut x = sample_state(0.7);
+    x.active = [false, false];
+    let rel = Vector3::new(0.05, 0.12, -0.88);
+    let foot = ContactMeasurement { in_contact: true, p_rel: rel, cov: meas_cov() };
+    // Reference: the augmentation alone (prior off), then the dense update.
+    let mut off = Iekf::new(EkfSettings::default()).unwrap();
+    assert_eq!(off.set_state(x, sample_covariance(0.3)), EkfStatus::Ok);
+    assert_eq!(off.correct(&[ContactMeasurement::NONE, foot]), EkfStatus::Ok);
+    let (xa, pa) = (*off.state(), *off.covariance());
+    assert!((xa.contacts[1] - (x.position + x.rotation * rel)).amax() < 1e-15, "off: plain augmentation");
+    let mut h = DVector::<f64>::zeros(21);
+    for j in 0..21 {
+        let e = 1e-7;
+        let (mut xp, mut xm) = (xa, xa);
+        let mut d = ErrorVector::zeros();
+        d[j] = e;
+        xp.retract(&d);
+        xm.retract(&(-d));
+        h[j] = (xp.contacts[1].z - xm.contacts[1].z) / (2.0 * e);
+    }
+    let p = dense(&pa);
+    let s = (h.transpose() * &p * &h)[(0, 0)] + std * std;
+    let k = &p * &h / s;
+    let delta = &k * (height - xa.contacts[1].z);
+    let p_ref = (DMatrix::<f64>::identity(21, 21) - &k * h.transpose()) * &p;
+    let mut x_ref = xa;
+    x_ref.retract(&ErrorVector::from_iterator(delta.iter().copied()));
+
+    let mut ekf = Iekf::new(on).unwrap();
+    assert_eq!(ekf.set_state(x, sample_covariance(0.3)), EkfStatus::Ok);
+    assert_eq!(ekf.correct(&[ContactMeasurement::NONE, foot]), EkfStatus::Ok);
+    let (xg, pg) = (*ekf.state(), *ekf.covariance());
+    assert!((xg.contacts[1] - x_ref.contacts[1]).amax() < 1e-9);
+    assert!((xg.position - x_ref.position).amax() < 1e-9 && (xg.rotation - x_ref.rotation).amax() < 1e-9);
+    assert!((dense(&pg) - p_ref).amax() < 1e-9 * p.amax().max(1.0));
+    assert_eq!(pg.fixed_rows::<3>(CONTACT[0]).amax(), 0.0, "the inactive contact stays out");
+    // The new contact's height moved toward the ground, and its variance (H P Hᵀ) shrank below std².
+    assert!((xg.contacts[1].z - height).abs() < (xa.contacts[1].z - height).abs());
+    assert!((h.transpose() * dense(&pg) * &h)[(0, 0)] < std * std);
+    // A contact already in the state is not measured again (only touchdowns are).
+    let before = (*ekf.state(), *ekf.covariance());
+    let mut again = ekf.clone();
+    let mut plain = Iekf::new(EkfSettings::default()).unwrap();
+    assert_eq!(plain.set_state(before.0, before.1), EkfStatus::Ok);
+    let foot2 = ContactMeasurement { p_rel: p_rel(&before.0, &before.0.contacts[1]) + Vector3::new(0.0, 0.0, 0.003), ..foot };
+    assert_eq!(again.correct(&[ContactMeasurement::NONE, foot2]), EkfStatus::Ok);
+    assert_eq!(plain.correct(&[ContactMeasurement::NONE, foot2]), EkfStatus::Ok);
+    assert!((again.state().position - plain.state().position).amax() < 1e-15);
+    assert!(EkfSettings::from_toml_str("ground_height_std = -1.0").is_err());
+}
