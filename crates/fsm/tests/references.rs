@@ -268,3 +268,17 @@ fn command_filter_rate_limits_then_low_passes() {
     f.reset(&Command::default()).unwrap();
     assert_eq!(f.output(), Command::default());
 }
+
+#[test]
+fn lateral_rate_limit_is_separate_when_set() {
+    let s = fsm::CommandFilterSettings { max_linear_accel: 0.5, max_lateral_accel: Some(0.2), lowpass_tau: 0.0, ..Default::default() };
+    let mut f = fsm::CommandFilter::new(s).unwrap();
+    let mut out = fsm::Command::default();
+    for _ in 0..1000 {
+        out = f.update(1e-3, &fsm::Command { vx: 1.0, vy: -1.0, yaw_rate: 0.0 }).unwrap();
+    }
+    assert!((out.vx - 0.5).abs() < 1e-9, "{out:?}");
+    assert!((out.vy + 0.2).abs() < 1e-9, "{out:?}");
+    let bad = fsm::CommandFilterSettings { max_lateral_accel: Some(0.0), ..Default::default() };
+    assert!(fsm::CommandFilter::new(bad).is_err());
+}

@@ -26,9 +26,11 @@ impl Command {
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CommandFilterSettings {
-    /// Largest rate of change of (vx, vy), per axis (m/s²). Default 0.5 (the prototype: a speed
-    /// step saturates the stance knee; a 0.5–1 m/s² ramp fixed it).
+    /// Largest rate of change of vx (m/s²). Default 0.5 (the prototype: a speed step saturates
+    /// the stance knee; a 0.5–1 m/s² ramp fixed it).
     pub max_linear_accel: f64,
+    /// Largest rate of change of vy (m/s²); `None` uses `max_linear_accel`. Default `None`.
+    pub max_lateral_accel: Option<f64>,
     /// Largest rate of change of the yaw rate (rad/s²). Default 1.
     pub max_yaw_accel: f64,
     /// Low-pass time constant of (vx, vy) (s), α = dt/(dt + τ). Default 0.099: α = 0.01 at
@@ -40,7 +42,7 @@ pub struct CommandFilterSettings {
 
 impl Default for CommandFilterSettings {
     fn default() -> Self {
-        Self { max_linear_accel: 0.5, max_yaw_accel: 1.0, lowpass_tau: 0.099, yaw_lowpass_tau: 0.0 }
+        Self { max_linear_accel: 0.5, max_lateral_accel: None, max_yaw_accel: 1.0, lowpass_tau: 0.099, yaw_lowpass_tau: 0.0 }
     }
 }
 
@@ -51,6 +53,9 @@ impl CommandFilterSettings {
     /// [`FsmError::InvalidSetting`] naming the first bad field.
     pub fn validate(&self) -> Result<(), FsmError> {
         positive(self.max_linear_accel, "command.max_linear_accel")?;
+        if let Some(a) = self.max_lateral_accel {
+            positive(a, "command.max_lateral_accel")?;
+        }
         positive(self.max_yaw_accel, "command.max_yaw_accel")?;
         non_negative(self.lowpass_tau, "command.lowpass_tau")?;
         non_negative(self.yaw_lowpass_tau, "command.yaw_lowpass_tau")
@@ -118,7 +123,7 @@ impl CommandFilter {
         let lin = s.max_linear_accel * dt;
         self.limited = Command {
             vx: step_toward(self.limited.vx, command.vx, lin),
-            vy: step_toward(self.limited.vy, command.vy, lin),
+            vy: step_toward(self.limited.vy, command.vy, s.max_lateral_accel.map_or(lin, |a| a * dt)),
             yaw_rate: step_toward(self.limited.yaw_rate, command.yaw_rate, s.max_yaw_accel * dt),
         };
         self.output = Command {
