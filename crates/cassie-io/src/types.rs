@@ -217,7 +217,7 @@ impl CassieOut {
 
     /// The simulator's defaults (spec §4, OSU `cassie_out_init`): drives enabled (0x0637), 48 V,
     /// 30 °C; battery 12 × 4.2 V, full, 30 °C; CPU 60 °C, VTM 40 °C; level IMU (w = 1,
-    /// accel z = 9.81); calibrated; gear ratios and torque limits per motor. Joint positions zero.
+    /// accel z = 9.81); radio signals good and channel 8 (SA, motor enable) = 1; calibrated; gear ratios and torque limits per motor. Joint positions zero.
     pub fn sim_default() -> Self {
         let mut o = Self::default();
         let t = &mut o.pelvis.target_pc;
@@ -232,6 +232,7 @@ impl CassieOut {
         b.temperature = [30.0; 4];
         o.pelvis.radio.radio_receiver_signal_good = true;
         o.pelvis.radio.receiver_medulla_signal_good = true;
+        o.pelvis.radio.channel[8] = 1.0; // SA: motors enabled
         o.pelvis.vector_nav.data_good = true;
         o.pelvis.vector_nav.pressure = 101.325;
         o.pelvis.vector_nav.temperature = 25.0;
