@@ -321,6 +321,32 @@ def verdicts(summary: list[dict]) -> list[str]:
     return out
 
 
+def pooled(summary: list[dict]) -> list[str]:
+    """Sign tests pooled over cells (the pairs are independent trials): per condition vs off (and vs
+    nominal), per (source, magnitude) over speeds, and over every cell."""
+    groups: dict[tuple, list[int]] = {}
+    for s in summary:
+        for ref in ("off", "nominal"):
+            vs = s.get(f"vs_{ref}")
+            if not vs:
+                continue
+            for key in ((ref, s["condition"], s["source"], s["magnitude"]), (ref, s["condition"], "all", None)):
+                g = groups.setdefault(key, [0, 0, 0, 0])
+                g[0] += vs["only_this"]
+                g[1] += vs["only_ref"]
+                g[2] += vs["pairs"]
+                g[3] += 1
+    out = []
+    order = lambda kv: (kv[0][0] != "off", kv[0][2] == "all", kv[0][2], kv[0][3] or 0, list(CONDITIONS).index(kv[0][1]))
+    for (ref, cond, src, mag), (b, c, n, k) in sorted(groups.items(), key=order):
+        where = "every cell" if src == "all" else f"{src} {_mag(src, mag)}"
+        p = sign_test(b, c)
+        word = ("less robust" if b > c else "more robust") if p < 0.05 else "no significant difference"
+        out.append(f"- {cond} vs {ref}, {where} ({k} cells, {n} pairs): fell only with {cond} {b}, only with {ref} {c}, "
+                   f"p = {p:.2g}: {word}")
+    return out
+
+
 def plot_falls(summary: list[dict], path: Path) -> Path | None:
     import matplotlib
     matplotlib.use("Agg")
@@ -412,6 +438,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--doc", type=Path, default=DOC)
     p.add_argument("--no-doc", action="store_true", help="do not touch the markdown file")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--from-jsonl", type=Path, default=None,
+                   help="re-render the summary, doc and plots from this trials file instead of running the trials "
+                        "(the Fig. 4 trace runs are re-run)")
 
 
 def command_line(args) -> str:
@@ -430,8 +459,12 @@ def main(args: argparse.Namespace) -> int:
     trace_specs = [{"speed": trace_speed, "condition": c, "source": "terrain", "magnitude": args.terrain or 0.03,
                     "seed": args.seed0, "duration": min(args.duration, 6.0)} for c in trace_conds]
     rows, traces = [], {}
+    if args.from_jsonl is not None:
+        rows = [json.loads(line) for line in args.from_jsonl.read_text().splitlines() if line.strip()]
+        specs = []
+        args.out = args.from_jsonl
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    with ProcessPoolExecutor(max_workers=args.workers) as pool, args.out.open("w") as f:
+    with ProcessPoolExecutor(max_workers=args.workers) as pool, (open(os.devnull, "w") if args.from_jsonl else args.out.open("w")) as f:
         futs = {pool.submit(run_trial, s): False for s in specs}
         futs.update({pool.submit(run_trial, s, True): True for s in trace_specs})
         it = as_completed(futs)
@@ -456,7 +489,8 @@ def main(args: argparse.Namespace) -> int:
             "Peaks: mean over touchdowns after 2 s of the largest applied |Kd(ẏ_des − ẏ)| (the projected one "
             "when the projection is on) within ±50 ms; TD: touchdown; predicted = the FSM's stance entry, "
             "actual = the foot's MuJoCo contact. Sensor noise is not a source (no estimator observer yet).", "",
-            table(summary), "", "Verdicts (projection conditions vs off, p < 0.05 = significant):", "", *verdicts(summary), ""]
+            table(summary), "", "Verdicts (projection conditions vs off, p < 0.05 = significant):", "", *verdicts(summary), "",
+            "Pooled over cells (same test on the summed discordant pairs):", "", *pooled(summary), ""]
     if falls_png:
         body.append(f"Falls vs uncertainty magnitude: `{falls_png}`. ")
     body.append(f"Fig. 4-style feedback traces, one seed, off vs on: `{fig4_png}`.")
@@ -464,4 +498,5 @@ def main(args: argparse.Namespace) -> int:
         rewrite_section(args.doc, "trials", "\n".join(body))
     print(table(summary))
     print("\n".join(verdicts(summary)))
+    print("\n".join(pooled(summary)))
     return 0
