@@ -1,4 +1,5 @@
 //! Zero heap allocations per send/receive after set-up (counting allocator, this thread only).
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 mod common;
 use cassie_io::transport::mock;
 use cassie_io::*;
@@ -28,7 +29,7 @@ fn round_trips<C: ControllerTransport, R: RobotTransport>(c: &mut C, r: &mut R, 
                 break m;
             }
         };
-        assert_eq!(got.info.status == SeqStatus::Stale, false);
+        assert!(!got.info.status.is_bad());
         c.send_user_in(&u).unwrap();
         loop {
             if r.recv_user_in().unwrap().is_some() {

@@ -3,6 +3,7 @@
 //!
 //! `cargo test -p cassie-io --test fuzz` runs 3 × 20 000 cases; the recorded 1e6 run is
 //! `cargo test -p cassie-io --test fuzz -- --ignored` (3 × 1 000 000 cases).
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 mod common;
 use cassie_io::*;
 use proptest::prelude::*;

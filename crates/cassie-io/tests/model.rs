@@ -1,4 +1,5 @@
 //! Conversions to and from the model's joint order, torques and IMU.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 mod common;
 use cassie_io::model::{self, joint};
 use cassie_io::*;

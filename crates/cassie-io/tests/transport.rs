@@ -1,5 +1,6 @@
 //! One generic suite over every transport (mock, iceoryx2 shared memory, UDP on 127.0.0.1), plus
 //! transport-specific checks (UDP source/length filtering, shared-memory permissions).
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 mod common;
 use cassie_io::transport::mock;
 use cassie_io::transport::udp::OUT_DATAGRAM_LEN;

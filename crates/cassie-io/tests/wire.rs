@@ -1,4 +1,5 @@
 //! Byte-exact checks against the spec's test vectors and offsets (§2, §6), and round trips.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 mod common;
 use cassie_io::*;
 use common::*;

@@ -1,5 +1,5 @@
 //! Shared fixtures: the spec's test vectors (§6).
-#![allow(dead_code, missing_docs)]
+#![allow(dead_code, missing_docs, clippy::unwrap_used)]
 
 use cassie_io::*;
 
