@@ -12,7 +12,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use crate::Iekf;
 use crate::error::{EkfStatus, MeasurementFault};
-use crate::state::{CONTACT, Covariance, DIM, ErrorVector, ImuState, MAX_CONTACTS, POS, ROT};
+use crate::state::{CONTACT, Covariance, DIM, ErrorVector, GYRO_BIAS, ImuState, MAX_CONTACTS, POS, ROT, VEL};
 
 /// One foot's leg-kinematics input to [`Iekf::correct`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -115,8 +115,10 @@ fn kalman_update<const M: usize>(
 }
 
 /// Scalar Kalman update of a measurement `z ≈ H ξ + n`, n ~ N(0, r), H given by its nonzero
-/// entries (index, value); Joseph form `P − K cᵀ − c Kᵀ + s K Kᵀ` with c = P Hᵀ, s = H P Hᵀ + r.
-/// Returns false (nothing changed) if s is not positive.
+/// entries (index, value), correcting only the error-state entries `VEL..CONTACT_END` (a
+/// Schmidt "consider" update: the gain's rotation and bias rows are zero). Joseph form
+/// `(I−KH)P(I−KH)ᵀ + KrKᵀ = P − K cᵀ − c Kᵀ + s K Kᵀ` (c = P Hᵀ, s = H P Hᵀ + r), valid for
+/// any gain. Returns false (nothing changed) if s is not positive.
 fn scalar_update(x: &mut ImuState, p: &mut Covariance, h: &[(usize, f64)], z: f64, r: f64) -> bool {
     let mut c = ErrorVector::zeros();
     for &(j, hj) in h {
@@ -126,7 +128,9 @@ fn scalar_update(x: &mut ImuState, p: &mut Covariance, h: &[(usize, f64)], z: f6
     if !(s.is_finite() && s > 0.0) {
         return false;
     }
-    let k = c / s;
+    let mut k = c / s;
+    k.rows_mut(ROT, VEL - ROT).fill(0.0);
+    k.rows_mut(GYRO_BIAS, DIM - GYRO_BIAS).fill(0.0);
     x.retract(&(k * z));
     let kc = k * c.transpose();
     let mut p1 = *p - kc - kc.transpose();
@@ -137,7 +141,11 @@ fn scalar_update(x: &mut ImuState, p: &mut Covariance, h: &[(usize, f64)], z: f6
 
 /// Flat-ground prior on contact `i` (active): its world height is `height` ± `std`. With
 /// X_true = Exp(ξ)X̂, d_true ≈ d̂ + ξ_R × d̂ + ξ_d, so the innovation `height − d̂_z` has
-/// H = [d̂_y, −d̂_x, 0] at ξ_R and e_z at ξ_{d_i}.
+/// H = [d̂_y, −d̂_x, 0] at ξ_R and e_z at ξ_{d_i}. The rotation and the biases are not corrected
+/// by it (consider states): far from the origin the rotation column is large (|d̂| m/rad), and
+/// the prior's error (where the rolling foot's rear point really is at touchdown, ±1 cm, not
+/// white over strides) leaked into roll/pitch — MuJoCo running: tilt RMS 0.40° → 0.53–0.76°
+/// with a full update. Tilt is observable from the IMU and leg kinematics already.
 fn ground_update(x: &mut ImuState, p: &mut Covariance, i: usize, height: f64, std: f64) -> bool {
     let d = x.contacts[i];
     let h = [(ROT, d.y), (ROT + 1, -d.x), (CONTACT[i] + 2, 1.0)];

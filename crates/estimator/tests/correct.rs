@@ -148,8 +148,9 @@ fn liftoff_removes_contact_and_keeps_other_blocks() {
 }
 
 /// The flat-ground prior (`ground_height_std > 0`): on touchdown, after the augmentation, one
-/// scalar update of the new contact's height. Checked against a dense textbook EKF update whose
-/// H is taken by finite differences of d_z(Exp(ξ)X̂); off (the default) changes nothing.
+/// scalar update of the new contact's height, rotation and biases not corrected (Schmidt).
+/// Checked against a dense Joseph update whose H is taken by finite differences of
+/// d_z(Exp(ξ)X̂); off (the default) changes nothing.
 #[test]
 fn ground_prior_on_touchdown_matches_dense_scalar_update() {
     let (height, std) = (0.02, 0.005);
@@ -176,9 +177,13 @@ fn ground_prior_on_touchdown_matches_dense_scalar_update() {
     }
     let p = dense(&pa);
     let s = (h.transpose() * &p * &h)[(0, 0)] + std * std;
-    let k = &p * &h / s;
+    let mut k = &p * &h / s;
+    for j in (0..3).chain(15..21) {
+        k[j] = 0.0; // rotation and biases are consider states (Schmidt update)
+    }
     let delta = &k * (height - xa.contacts[1].z);
-    let p_ref = (DMatrix::<f64>::identity(21, 21) - &k * h.transpose()) * &p;
+    let i_kh = DMatrix::<f64>::identity(21, 21) - &k * h.transpose();
+    let p_ref = &i_kh * &p * i_kh.transpose() + &k * k.transpose() * (std * std);
     let mut x_ref = xa;
     x_ref.retract(&ErrorVector::from_iterator(delta.iter().copied()));
 
@@ -187,12 +192,13 @@ fn ground_prior_on_touchdown_matches_dense_scalar_update() {
     assert_eq!(ekf.correct(&[ContactMeasurement::NONE, foot]), EkfStatus::Ok);
     let (xg, pg) = (*ekf.state(), *ekf.covariance());
     assert!((xg.contacts[1] - x_ref.contacts[1]).amax() < 1e-9);
-    assert!((xg.position - x_ref.position).amax() < 1e-9 && (xg.rotation - x_ref.rotation).amax() < 1e-9);
+    assert!((xg.position - x_ref.position).amax() < 1e-9 && (xg.rotation - xa.rotation).amax() < 1e-14, "rotation untouched");
     assert!((dense(&pg) - p_ref).amax() < 1e-9 * p.amax().max(1.0));
     assert_eq!(pg.fixed_rows::<3>(CONTACT[0]).amax(), 0.0, "the inactive contact stays out");
-    // The new contact's height moved toward the ground, and its variance (H P Hᵀ) shrank below std².
+    // The new contact's height moved toward the ground, and its error variance shrank.
+    let cz = CONTACT[1] + 2;
     assert!((xg.contacts[1].z - height).abs() < (xa.contacts[1].z - height).abs());
-    assert!((h.transpose() * dense(&pg) * &h)[(0, 0)] < std * std);
+    assert!(pg[(cz, cz)] < pa[(cz, cz)]);
     // A contact already in the state is not measured again (only touchdowns are).
     let before = (*ekf.state(), *ekf.covariance());
     let mut again = ekf.clone();
