@@ -34,6 +34,24 @@ ACCEL_BIAS = (0.06, -0.05, 0.08)
 ENCODER_STD = 0.001
 ENCODER_RATE_STD = 0.02
 
+#: Estimator settings for the MuJoCo model (the Rust defaults are the authors' hardware values).
+#: Contact thresholds: our model's springs ring in swing (knee to -0.08 rad, heel to -0.05 rad,
+#: 1st percentile -0.036/-0.026) while stance compresses them to about -0.11/-0.09 (median), so the
+#: authors' -0.015/-0.01 flagged 5-15 ms "contacts" of the swing foot 5-28 cm above the floor,
+#: and the rear point moves fast (0.2-0.5 m/s) while the spring deflection is small (touchdown,
+#: push-off). Height is unobservable (IMU + kinematics), and the rear point rises 1-5 mm per
+#: stance (the foot rolls), so the height drifted ~4 cm/s; the flat-ground prior measures each new
+#: contact's height: the rear site is at z = -5 +- 6 mm at touchdown in this model (soft contact).
+MUJOCO_SETTINGS = """
+[ekf]
+ground_height_std = 0.006
+ground_height = -0.005
+[ekf.contact]
+knee_threshold = -0.1
+heel_threshold = -0.07
+release_margin = 0.02
+"""
+
 
 def roll_pitch_yaw(q: np.ndarray) -> np.ndarray:
     """ZYX Euler angles (roll, pitch, yaw) of a wxyz quaternion."""
@@ -52,7 +70,8 @@ class EstimatorObserver:
     """The controller sees the estimator's output instead of the true state.
 
     ``noise``: add white noise and the constant biases to the IMU and noise to the encoders
-    (False: exact sensors). ``settings_toml``: the estimator's settings (None = defaults).
+    (False: exact sensors). ``settings_toml``: the estimator's settings (default ``MUJOCO_SETTINGS``;
+    None = the Rust defaults, the authors' values).
     ``record``: keep the per-sample time series (``series()``) for tests and plots.
     ``error_from``: errors are accumulated from this time on (s; the estimator runs from 0).
     ``feed_estimate``: False runs the estimator alongside but hands the TRUE state to the
@@ -61,7 +80,7 @@ class EstimatorObserver:
 
     def __init__(self, noise: bool = True, seed: int = 0, gyro_std: float = GYRO_STD, accel_std: float = ACCEL_STD,
                  gyro_bias=GYRO_BIAS, accel_bias=ACCEL_BIAS, encoder_std: float = ENCODER_STD,
-                 encoder_rate_std: float = ENCODER_RATE_STD, settings_toml: str | None = None,
+                 encoder_rate_std: float = ENCODER_RATE_STD, settings_toml: str | None = MUJOCO_SETTINGS,
                  feed_estimate: bool = True, record: bool = False, error_from: float = 0.0):
         self.noise = noise
         self.seed = seed
