@@ -1,0 +1,84 @@
+"""The state estimator during running (issue 6): open loop (the controller on the true state, the
+estimator fed with the noisy simulated IMU + encoders alongside) and closed loop (the controller
+on the estimate). ``cassie_control.estimation.EstimatorObserver`` runs the estimator at 2 kHz.
+
+The 20 s open-loop run takes ~8 s of wall time; the closed loop is 8 s in the suite (the 30 s
+experiment is ``benchmarks/estimation.py``, recorded in docs/experiments.md).
+Run: .venv/bin/pytest tests/python/test_estimator_running.py -q -s  (prints the numbers)
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from cassie_control.estimation import EstimatorObserver
+from cassie_control.sim import simulate
+
+MAX_VEL_RMS = 0.05     # m/s (issue 6)
+MAX_ANGLE_RMS = 0.5    # deg, roll and pitch each
+MAX_HEIGHT_RMS = 0.02  # m
+
+
+def _show(label, r, s):
+    keys = ("vel_rms", "vel_max", "roll_rms_deg", "pitch_rms_deg", "height_rms", "yaw_drift_deg", "xy_drift",
+            "distance", "contact_agreement")
+    print(f"\n{label}: fell {r.fell}, mean speed {r.mean_speed:.3f}; " + ", ".join(f"{k} {s[k]:.4g}" for k in keys))
+
+
+@pytest.fixture(scope="module")
+def open_loop():
+    obs = EstimatorObserver(noise=True, seed=0, feed_estimate=False)
+    r = simulate(duration=20.0, speed=1.0, observer=obs)
+    return r, obs.summary()
+
+
+def test_open_loop_20s_running_within_targets(open_loop):
+    r, s = open_loop
+    _show("open loop 20 s", r, s)
+    assert not r.fell, r
+    assert s["samples"] == 40000 and set(s["statuses"]) <= {"ok", "initialized"}, s["statuses"]
+    assert s["vel_rms"] <= MAX_VEL_RMS
+    assert s["roll_rms_deg"] <= MAX_ANGLE_RMS and s["pitch_rms_deg"] <= MAX_ANGLE_RMS
+    assert s["height_rms"] <= MAX_HEIGHT_RMS
+    # Unobservable: reported, loose sanity bounds (about 0.5 % of the distance and 2°/20 s seen).
+    assert s["distance"] > 15.0
+    assert s["xy_drift"] <= 0.05 * s["distance"]
+    assert abs(s["yaw_drift_deg"]) <= 5.0
+    # Spring contact detection agrees with MuJoCo's foot contacts most of the time (it flags
+    # the deep part of stance only, by design: see estimation.MUJOCO_SETTINGS).
+    assert s["contact_agreement"] >= 0.7
+
+
+def test_closed_loop_runs_on_the_estimate():
+    obs = EstimatorObserver(noise=True, seed=1)
+    r = simulate(duration=8.0, speed=1.0, observer=obs)
+    s = obs.summary()
+    _show("closed loop 8 s", r, s)
+    assert not r.fell, r
+    assert abs(r.mean_speed - 1.0) <= 0.15, r
+    assert r.strides_with_flight == r.strides and r.qp_failures == 0, r
+    assert s["vel_rms"] <= MAX_VEL_RMS and s["height_rms"] <= MAX_HEIGHT_RMS
+
+
+def test_exact_sensors_give_smaller_errors_than_noisy():
+    """Sanity of the harness: without noise and bias the errors drop (they are then the model's:
+    foot rolling and slip against a stationary contact point)."""
+    obs = EstimatorObserver(noise=False, feed_estimate=False)
+    simulate(duration=3.0, speed=1.0, observer=obs)
+    s = obs.summary()
+    assert s["gyro_bias_true"] == [0.0, 0.0, 0.0]
+    assert s["vel_rms"] <= MAX_VEL_RMS and s["roll_rms_deg"] <= 0.3 and s["pitch_rms_deg"] <= 0.3
+    assert s["height_rms"] <= 0.01
+
+
+def test_cli_estimator_flag_prints_the_summary():
+    p = subprocess.run([sys.executable, "-m", "cassie_control", "run", "--estimator", "--duration", "1.0", "--quiet"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    line = next(ln for ln in p.stderr.splitlines() if ln.startswith("estimator: "))
+    s = json.loads(line[len("estimator: "):])
+    assert s["samples"] == 2000 and s["vel_rms"] < MAX_VEL_RMS
+    assert json.loads(p.stdout.strip().splitlines()[-1])["fell"] is False
