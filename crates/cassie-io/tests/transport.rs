@@ -240,3 +240,32 @@ fn list_iox_files() -> Vec<std::path::PathBuf> {
     }
     out
 }
+
+/// Either end can restart: a new robot (or controller) end opens the same services and the link
+/// resumes; the restarted sender's sequence numbers start over, which the receiver reports.
+#[test]
+fn shm_ends_survive_the_other_ends_restart() {
+    let s = ShmSettings::with_prefix(unique_prefix("restart"));
+    let o = sample_out();
+    let mut c = ShmController::new(&s).unwrap();
+    {
+        let mut r = ShmRobot::new(&s).unwrap();
+        for _ in 0..10 {
+            r.send_out(&o).unwrap();
+            recv_out(&mut c).unwrap().unwrap();
+        }
+    } // robot gone
+    assert_eq!(c.recv_out(), Ok(None));
+    c.send_user_in(&cmd(1.0)).unwrap(); // nobody listening: not an error
+    let mut r = ShmRobot::new(&s).unwrap();
+    r.send_out(&o).unwrap();
+    let got = recv_out(&mut c).unwrap().unwrap();
+    assert_eq!(got.msg, o);
+    assert_eq!(got.info.status, SeqStatus::Stale, "sequence restarted at 1 after 10");
+    c.send_user_in(&cmd(2.0)).unwrap();
+    assert_eq!(r.recv_user_in_timeout(T).unwrap().unwrap().msg, cmd(2.0));
+    drop(c);
+    let mut c = ShmController::new(&s).unwrap();
+    r.send_out(&o).unwrap();
+    assert_eq!(recv_out(&mut c).unwrap().unwrap().info.status, SeqStatus::First);
+}
