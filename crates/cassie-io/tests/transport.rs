@@ -193,6 +193,32 @@ fn udp_default_settings_are_agilitys_addresses() {
     assert_eq!((c.local.to_string(), c.peer.to_string()), ("10.10.10.100:25001".into(), "10.10.10.3:25000".into()));
     let r = UdpSettings::robot_default();
     assert_eq!((r.local, r.peer), (c.peer, c.local));
+    assert_eq!((c.source, r.source), (None, None));
+}
+
+#[test]
+fn udp_settings_bind_and_filter_on_the_configured_source() {
+    let robot_tx = UdpSocket::bind("127.0.0.1:0").unwrap(); // the robot sends from here
+    let robot_rx = UdpSocket::bind("127.0.0.1:0").unwrap(); // and listens here
+    let settings = UdpSettings {
+        local: "127.0.0.1:0".parse().unwrap(),
+        peer: robot_rx.local_addr().unwrap(),
+        source: Some(robot_tx.local_addr().unwrap()),
+    };
+    let mut c = UdpController::new(&settings).unwrap();
+    let ca = c.local_addr().unwrap();
+    let mut d = [0u8; OUT_DATAGRAM_LEN];
+    d[2..].copy_from_slice(&sample_out().encode());
+    robot_rx.send_to(&d, ca).unwrap(); // from the peer address, but not the configured source
+    robot_tx.send_to(&d, ca).unwrap();
+    assert_eq!(c.recv_out_timeout(T).unwrap().unwrap().msg, sample_out());
+    assert_eq!(c.stats().dropped_wrong_source, 1);
+    c.send_user_in(&cmd(1.0)).unwrap();
+    let mut buf = [0u8; 100];
+    robot_rx.set_read_timeout(Some(T)).unwrap();
+    let (n, src) = robot_rx.recv_from(&mut buf).unwrap();
+    assert_eq!((n, src), (60, ca));
+    assert_eq!(&buf[2..60], &cmd(1.0).encode()[..]);
 }
 
 /// iceoryx2's files for our services are readable and writable by the owner only.

@@ -32,19 +32,22 @@ pub const USER_PC_ADDR: SocketAddr = SocketAddr::V4(SocketAddrV4::new(Ipv4Addr::
 pub struct UdpSettings {
     /// Address to bind. Controller default [`USER_PC_ADDR`]; robot default [`ROBOT_ADDR`].
     pub local: SocketAddr,
-    /// The peer: destination of every send and the only accepted source. Controller default
-    /// [`ROBOT_ADDR`]; robot default [`USER_PC_ADDR`].
+    /// The peer: destination of every send and, unless `source` is set, the only accepted
+    /// source. Controller default [`ROBOT_ADDR`]; robot default [`USER_PC_ADDR`].
     pub peer: SocketAddr,
+    /// The only accepted source address, if it differs from `peer` (default `None` = `peer`).
+    /// The spec does not say from which port the robot sends; set this if it is not 25000.
+    pub source: Option<SocketAddr>,
 }
 
 impl UdpSettings {
     /// The controller's defaults: bind 10.10.10.100:25001, talk to 10.10.10.3:25000.
     pub fn controller_default() -> Self {
-        Self { local: USER_PC_ADDR, peer: ROBOT_ADDR }
+        Self { local: USER_PC_ADDR, peer: ROBOT_ADDR, source: None }
     }
     /// The robot's defaults: bind 10.10.10.3:25000, talk to 10.10.10.100:25001.
     pub fn robot_default() -> Self {
-        Self { local: ROBOT_ADDR, peer: USER_PC_ADDR }
+        Self { local: ROBOT_ADDR, peer: USER_PC_ADDR, source: None }
     }
 }
 
@@ -52,6 +55,7 @@ impl UdpSettings {
 struct Endpoint {
     sock: UdpSocket,
     peer: SocketAddr,
+    source: SocketAddr,
     link: Link,
     rx: [u8; RX_BUF],
 }
@@ -59,7 +63,7 @@ struct Endpoint {
 impl Endpoint {
     fn new(sock: UdpSocket, peer: SocketAddr) -> Result<Self, SetupError> {
         sock.set_nonblocking(true)?;
-        Ok(Self { sock, peer, link: Link::default(), rx: [0; RX_BUF] })
+        Ok(Self { sock, peer, source: peer, link: Link::default(), rx: [0; RX_BUF] })
     }
 
     fn send(&mut self, datagram: &[u8]) -> Result<(), TransportError> {
@@ -74,7 +78,7 @@ impl Endpoint {
         loop {
             match self.sock.recv_from(&mut self.rx) {
                 Ok((n, src)) => {
-                    if src != self.peer {
+                    if src != self.source {
                         self.link.stats.dropped_wrong_source += 1;
                     } else if n != N {
                         self.link.stats.dropped_wrong_length += 1;
@@ -108,9 +112,11 @@ pub struct UdpController {
 impl UdpController {
     /// Binds `settings.local`.
     pub fn new(settings: &UdpSettings) -> Result<Self, SetupError> {
-        Self::from_socket(UdpSocket::bind(settings.local)?, settings.peer)
+        let mut c = Self::from_socket(UdpSocket::bind(settings.local)?, settings.peer)?;
+        c.set_accepted_source(settings.source.unwrap_or(settings.peer));
+        Ok(c)
     }
-    /// Uses an already bound socket (made non-blocking here).
+    /// Uses an already bound socket (made non-blocking here); accepts datagrams from `peer` only.
     pub fn from_socket(sock: UdpSocket, peer: SocketAddr) -> Result<Self, SetupError> {
         Ok(Self { ep: Endpoint::new(sock, peer)?, limits: OutLimits::default(), newest: [0; OUT_DATAGRAM_LEN] })
     }
@@ -121,6 +127,10 @@ impl UdpController {
     /// The bound address.
     pub fn local_addr(&self) -> Result<SocketAddr, SetupError> {
         Ok(self.ep.sock.local_addr()?)
+    }
+    /// Accept datagrams only from `addr` (default: the peer).
+    pub fn set_accepted_source(&mut self, addr: SocketAddr) {
+        self.ep.source = addr;
     }
 }
 
@@ -159,15 +169,21 @@ pub struct UdpRobot {
 impl UdpRobot {
     /// Binds `settings.local`.
     pub fn new(settings: &UdpSettings) -> Result<Self, SetupError> {
-        Self::from_socket(UdpSocket::bind(settings.local)?, settings.peer)
+        let mut r = Self::from_socket(UdpSocket::bind(settings.local)?, settings.peer)?;
+        r.set_accepted_source(settings.source.unwrap_or(settings.peer));
+        Ok(r)
     }
-    /// Uses an already bound socket (made non-blocking here).
+    /// Uses an already bound socket (made non-blocking here); accepts datagrams from `peer` only.
     pub fn from_socket(sock: UdpSocket, peer: SocketAddr) -> Result<Self, SetupError> {
         Ok(Self { ep: Endpoint::new(sock, peer)?, newest: [0; USER_IN_DATAGRAM_LEN] })
     }
     /// The bound address.
     pub fn local_addr(&self) -> Result<SocketAddr, SetupError> {
         Ok(self.ep.sock.local_addr()?)
+    }
+    /// Accept datagrams only from `addr` (default: the peer).
+    pub fn set_accepted_source(&mut self, addr: SocketAddr) {
+        self.ep.source = addr;
     }
 }
 
