@@ -82,7 +82,7 @@ fn solver_settings(s: &OscSettings) -> Result<DefaultSettings<f64>, OscError> {
         .tol_gap_abs(s.tol_gap)
         .tol_gap_rel(s.tol_gap)
         .tol_feas(s.tol_feas)
-        .iterative_refinement_max_iter(3)
+        .iterative_refinement_enable(false)
         .equilibrate_enable(false)
         .static_regularization_constant(1e-10)
         .build()
