@@ -136,17 +136,27 @@ impl Link {
     }
 }
 
-/// Polls `f` until it yields a message or `timeout` passes (spinning, then yielding).
+/// Busy-polling window before [`poll_until`] starts yielding the CPU (a 2 kHz packet is due
+/// within 500 µs; yielding on a loaded machine can cost a whole scheduler slice).
+const SPIN: Duration = Duration::from_micros(200);
+
+/// Polls `f` until it yields a message or `timeout` passes (spinning for [`SPIN`], then
+/// yielding between polls).
 fn poll_until<T>(timeout: Duration, mut f: impl FnMut() -> Result<Option<T>, TransportError>) -> Result<Option<T>, TransportError> {
     let start = Instant::now();
     loop {
         if let Some(m) = f()? {
             return Ok(Some(m));
         }
-        if start.elapsed() >= timeout {
+        let elapsed = start.elapsed();
+        if elapsed >= timeout {
             return Ok(None);
         }
-        std::thread::yield_now();
+        if elapsed < SPIN {
+            core::hint::spin_loop();
+        } else {
+            std::thread::yield_now();
+        }
     }
 }
 
