@@ -141,14 +141,17 @@ fn scalar_update(x: &mut ImuState, p: &mut Covariance, h: &[(usize, f64)], z: f6
 
 /// Flat-ground prior on contact `i` (active): its world height is `height` ± `std`. With
 /// X_true = Exp(ξ)X̂, d_true ≈ d̂ + ξ_R × d̂ + ξ_d, so the innovation `height − d̂_z` has
-/// H = [d̂_y, −d̂_x, 0] at ξ_R and e_z at ξ_{d_i}. The rotation and the biases are not corrected
+/// H = [d̂_y, −d̂_x, 0] at ξ_R and e_z at ξ_{d_i}; only the latter is used (see below). The rotation and the biases are not corrected
 /// by it (consider states): far from the origin the rotation column is large (|d̂| m/rad), and
 /// the prior's error (where the rolling foot's rear point really is at touchdown, ±1 cm, not
 /// white over strides) leaked into roll/pitch — MuJoCo running: tilt RMS 0.40° → 0.53–0.76°
 /// with a full update. Tilt is observable from the IMU and leg kinematics already.
 fn ground_update(x: &mut ImuState, p: &mut Covariance, i: usize, height: f64, std: f64) -> bool {
     let d = x.contacts[i];
-    let h = [(ROT, d.y), (ROT + 1, -d.x), (CONTACT[i] + 2, 1.0)];
+    // The rotation column is left out of H (the residual is taken as translation error): with it,
+    // the filter explains ever more of the residual by the tilt error it cannot correct here as the
+    // robot moves away from the origin, and the height drifted again (closed loop: −5 cm at 27 m).
+    let h = [(CONTACT[i] + 2, 1.0)];
     scalar_update(x, p, &h, height - d.z, std * std)
 }
 

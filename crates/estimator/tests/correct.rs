@@ -148,9 +148,9 @@ fn liftoff_removes_contact_and_keeps_other_blocks() {
 }
 
 /// The flat-ground prior (`ground_height_std > 0`): on touchdown, after the augmentation, one
-/// scalar update of the new contact's height, rotation and biases not corrected (Schmidt).
-/// Checked against a dense Joseph update whose H is taken by finite differences of
-/// d_z(Exp(ξ)X̂); off (the default) changes nothing.
+/// scalar update of the new contact's height, rotation and biases not corrected (Schmidt), the
+/// rotation column of H dropped. Checked against a dense Joseph update whose H is taken by finite
+/// differences of d_z(Exp(ξ)X̂) (rotation columns zeroed); off (the default) changes nothing.
 #[test]
 fn ground_prior_on_touchdown_matches_dense_scalar_update() {
     let (height, std) = (0.02, 0.005);
@@ -174,6 +174,9 @@ fn ground_prior_on_touchdown_matches_dense_scalar_update() {
         xp.retract(&d);
         xm.retract(&(-d));
         h[j] = (xp.contacts[1].z - xm.contacts[1].z) / (2.0 * e);
+    }
+    for j in 0..3 {
+        h[j] = 0.0; // the rotation column is left out of H (translation-only residual)
     }
     let p = dense(&pa);
     let s = (h.transpose() * &p * &h)[(0, 0)] + std * std;
