@@ -244,7 +244,67 @@ fn osc_standing_torques<'py>(
 }
 
 /// Adds this module's classes and functions to `cassie_control._native`.
+/// A standing controller: the OSC in double stance holding the outputs (pelvis pose relative to
+/// the left toe, feet relative to the pelvis, toes, hip yaws) of a reference configuration, with
+/// zero desired velocity. Stateful (one QP workspace); for the standing test in MuJoCo.
+#[pyclass(module = "cassie_control", unsendable)]
+pub struct OscStander {
+    cassie: Cassie,
+    osc: Osc,
+    data: Data,
+    refs: Vec<Reference>,
+}
+
+#[pymethods]
+impl OscStander {
+    /// Targets are the outputs at `q_ref` (23,).
+    #[new]
+    fn new(q_ref: PyReadonlyArrayDyn<'_, f64>) -> PyResult<Self> {
+        let q = vec_of("q_ref", &q_ref, 23)?;
+        let v = vec![0.0; 22];
+        let (cassie, mut osc, mut data) = build(FrictionModel::Pyramid)?;
+        let mut refs = vec![Reference::default(); index::COUNT];
+        let mut outputs = vec![None; index::COUNT];
+        for mode in [0, 2] {
+            let probe = OscInput { q: &q, v: &v, mode, stance: Stance::Double, references: &refs, alpha: 0.0, impact_foot: None, dt: 1e-3 };
+            if osc.update(&cassie, &mut data, &probe).status == osc::QpStatus::NanInput {
+                return Err(crate::errors::ShapeError::new_err("q_ref is not a valid configuration"));
+            }
+            for (i, rep) in osc.reports().iter().enumerate() {
+                if rep.active && outputs[i].is_none() {
+                    outputs[i] = Some(-rep.eval.position_error);
+                }
+            }
+        }
+        let pelvis = cassie.model.body_index("pelvis").ok_or_else(|| ModelError::new_err("no pelvis body"))?;
+        for (i, r) in refs.iter_mut().enumerate() {
+            r.y = outputs[i].unwrap_or_else(Vector3::zeros);
+            r.orientation = UnitQuaternion::from_matrix(&data.body_rotation[pelvis]);
+        }
+        osc.reset();
+        Ok(OscStander { cassie, osc, data, refs })
+    }
+
+    /// Motor torques (10,) for the state (q, v); raises if the QP did not solve.
+    fn torques<'py>(&mut self, py: Python<'py>, q: PyReadonlyArrayDyn<'py, f64>, v: PyReadonlyArrayDyn<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let q = vec_of("q", &q, 23)?;
+        let v = vec_of("v", &v, 22)?;
+        let input = OscInput { q: &q, v: &v, mode: 0, stance: Stance::Double, references: &self.refs, alpha: 0.0, impact_foot: None, dt: 1e-3 };
+        let out = self.osc.update(&self.cassie, &mut self.data, &input);
+        if !out.status.is_usable() {
+            return Err(CassieControlError::new_err(format!("QP failed: {:?}", out.status)));
+        }
+        Ok(arr(py, out.u.as_slice()))
+    }
+
+    /// The last QP's generalized accelerations v̇ (22,).
+    fn vdot<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        arr(py, self.osc.solution().vdot.as_slice())
+    }
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<OscStander>()?;
     m.add_function(wrap_pyfunction!(osc_problem_data, m)?)?;
     m.add_function(wrap_pyfunction!(osc_standing_torques, m)?)?;
     Ok(())
