@@ -1,0 +1,1 @@
+//! The robot binary library (see main.rs).

@@ -1,0 +1,2 @@
+//! cassie-control robot binary.
+fn main() {}
