@@ -78,7 +78,8 @@ pub struct ObjectiveReport {
     pub ydot_des: Vector3<f64>,
     /// Raw velocity feedback s·Kd(ẏ_des − ẏ).
     pub feedback_raw: Vector3<f64>,
-    /// Projected velocity feedback s·Kd(ẏ_des − ẏ − J_y v_proj) (eq. 11).
+    /// Projected velocity feedback s·Kd(ẏ_des − ẏ − J_y v_proj) (eq. 11); computed whenever α > 0,
+    /// also when the projection is not used in control.
     pub feedback_projected: Vector3<f64>,
     /// Commanded output acceleration ÿ_cmd (eq. 3).
     pub yddot_cmd: Vector3<f64>,
@@ -407,7 +408,9 @@ impl Osc {
     fn project(&mut self, input: &OscInput<'_>, minv: &SMatrix<f64, NV, NV>, k: &SMatrix<f64, NV, NH>) {
         self.projection.correction.fill(0.0);
         let Some(foot) = input.impact_foot.filter(|f| *f < 2) else { return };
-        if !self.settings.projection.enabled || input.alpha <= 0.0 {
+        // Computed whenever α > 0, so logs show the projected feedback even when the projection
+        // is not used in control (`settings.projection.enabled` decides that, in `stack_rows`).
+        if input.alpha <= 0.0 {
             return;
         }
         // G = (I − K J_h) M⁻¹ J_cᵀ.
@@ -451,7 +454,8 @@ impl Osc {
             let vel_corr = if obj.projected { ev.jacobian * corr } else { Vector3::zeros() };
             rep.feedback_raw = (obj.kd * r.gain_scale).component_mul(&(r.ydot - ev.ydot));
             rep.feedback_projected = (obj.kd * r.gain_scale).component_mul(&(r.ydot - ev.ydot - vel_corr));
-            rep.yddot_cmd = commanded_acceleration(obj, r, ev, &vel_corr);
+            let used = if self.settings.projection.enabled { vel_corr } else { Vector3::zeros() };
+            rep.yddot_cmd = commanded_acceleration(obj, r, ev, &used);
             for d in 0..ev.dim {
                 if row >= NY_MAX {
                     break;

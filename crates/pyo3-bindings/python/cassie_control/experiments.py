@@ -29,12 +29,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--doc", type=Path, default=DOC, help="markdown file whose speed-table section is rewritten")
     p.add_argument("--fig4", type=Path, default=Path("docs/fig4.png"), help="Fig. 4 PNG (1 m/s, logged run)")
     p.add_argument("--no-doc", action="store_true", help="do not touch the markdown file")
+    p.add_argument("--settings", type=Path, help="controller settings TOML (default: the shipped config/controller.toml)")
 
 
-def _run(cond: tuple[float, float, float, bool], duration: float) -> dict:
+def _run(cond: tuple[float, float, float, bool], duration: float, settings: str | None = None) -> dict:
     from .sim import simulate
     speed, lateral, yaw, proj = cond
-    r = simulate(duration=duration, speed=speed, lateral=lateral, yaw_rate=yaw, projection=proj)
+    r = simulate(duration=duration, speed=speed, lateral=lateral, yaw_rate=yaw, projection=proj, settings=settings)
     d = json.loads(r.json())
     d["projection"] = proj
     return d
@@ -71,14 +72,14 @@ def rewrite_section(doc: Path, name: str, body: str) -> None:
     doc.write_text(text)
 
 
-def fig4(path: Path, duration: float = 10.0) -> dict:
+def fig4(path: Path, duration: float = 10.0, settings: str | None = None) -> dict:
     """Logged 1 m/s runs with the projection on; the figure and the figure of merit."""
     import tempfile
     from .plots import arrays_from_log, feedback_merit, plot_fig4
     from .sim import simulate
     with tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / "fig4.mcap"
-        simulate(duration=duration, speed=1.0, log=log)
+        simulate(duration=duration, speed=1.0, log=log, settings=settings, projection=True)
         arrays = arrays_from_log(log)
     plot_fig4(arrays, path)
     return feedback_merit(arrays)
@@ -93,7 +94,8 @@ def main(args: argparse.Namespace) -> int:
     except ImportError:  # pragma: no cover
         tqdm = None
     with ProcessPoolExecutor(max_workers=args.workers) as pool, args.out.open("w") as f:
-        futs = [pool.submit(_run, c, args.duration) for c in conds]
+        settings = args.settings.read_text() if args.settings else None
+        futs = [pool.submit(_run, c, args.duration, settings) for c in conds]
         it = as_completed(futs)
         if tqdm is not None:
             it = tqdm(it, total=len(futs), unit="run")
@@ -101,10 +103,10 @@ def main(args: argparse.Namespace) -> int:
             r = fut.result()
             rows.append(r)
             f.write(json.dumps(r) + "\n")
-    merit = fig4(args.fig4)
+    merit = fig4(args.fig4, settings=args.settings.read_text() if args.settings else None)
     body = [f"Command: `python -m cassie_control speed-table --duration {args.duration:g}` "
             f"({_dt.date.today().isoformat()}; {args.duration:g} s per run, speed command ramped at 0.5 m/s², "
-            "speeds averaged after 2 s; the shipped `config/controller.toml`).", "", table(rows), "",
+            "speeds averaged after 2 s; settings: " + (f"`{args.settings}`" if args.settings else "the shipped `config/controller.toml`") + ").", "", table(rows), "",
             f"Fig. 4 reproduction (`{args.fig4}`, 1.0 m/s, 10 s, projection on): peak and RMS of "
             "|Kd(ẏ_des − ẏ)| within ±50 ms of nominal touchdowns, raw vs projected:", "",
             "| objective | raw peak | projected peak | raw RMS | projected RMS |", "|---|---|---|---|---|"]

@@ -21,6 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--yaw-rate", type=float, default=0.0, help="turning rate command (rad/s)")
     p.add_argument("--duration", type=float, default=10.0, help="simulated time (s)")
     p.add_argument("--no-projection", action="store_true", help="turn the impact-invariant projection off")
+    p.add_argument("--projection", action="store_true", help="turn the impact-invariant projection on")
     p.add_argument("--settings", type=Path, help="controller settings TOML (default: config/controller.toml)")
     p.add_argument("--model", type=Path, help="another MJCF of Cassie (default: models/cassie/cassie.xml)")
     p.add_argument("--joint-map", type=Path,
@@ -70,7 +71,8 @@ def main(args: argparse.Namespace) -> int:
         from .estimation import EstimatorObserver
         observer = EstimatorObserver(noise=True)
     result = sim.simulate(duration=args.duration, speed=args.speed, lateral=args.lateral, yaw_rate=args.yaw_rate,
-                          projection=not args.no_projection, settings=settings, model=args.model,
+                          projection=False if args.no_projection else (True if args.projection else None),
+                          settings=settings, model=args.model,
                           joint_map=_joint_map(args.joint_map), on_tick=on_tick if hooks else None,
                           progress=not args.quiet, log=args.log, observer=observer)
     if observer is not None:
@@ -83,7 +85,8 @@ def main(args: argparse.Namespace) -> int:
         from .plots import arrays_from_log, feedback_merit, plot_run
         arrays = arrays_from_log(args.log) if args.log else recorder.arrays()
         if arrays:
-            title = f"command {args.speed} m/s, projection {'off' if args.no_projection else 'on'}"
+            proj = "off" if args.no_projection else ("on" if args.projection else "as configured")
+            title = f"command {args.speed} m/s, projection {proj}"
             plot_run(arrays, args.plot, title=title)
             print(f"plot: {args.plot}; feedback near impacts: {json.dumps(feedback_merit(arrays))}", file=sys.stderr)
     print(result.json())

@@ -52,6 +52,21 @@ class Result:
         return json.dumps(dataclasses.asdict(self))
 
 
+def with_projection(settings: str, on: bool) -> str:
+    """The settings text with ``[osc.projection] enabled`` set to ``on`` (added if absent)."""
+    import re
+    value = "true" if on else "false"
+    section = re.search(r"^\[osc\.projection\][^\[]*", settings, flags=re.M)
+    if section is None:
+        return settings + f"\n[osc.projection]\nenabled = {value}\n"
+    body = section.group(0)
+    if re.search(r"^enabled\s*=", body, flags=re.M):
+        body = re.sub(r"^enabled\s*=\s*\w+", f"enabled = {value}", body, count=1, flags=re.M)
+    else:
+        body = body.replace("[osc.projection]", f"[osc.projection]\nenabled = {value}", 1)
+    return settings[:section.start()] + body + settings[section.end():]
+
+
 def _body_z_world(w: float, x: float, y: float, z: float) -> np.ndarray:
     """World z axis in the body frame (third row of R): ω_body · this = world yaw rate."""
     return np.array([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
@@ -124,13 +139,15 @@ class ContactSensor:
 
 
 def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, yaw_rate: float = 0.0,
-             projection: bool = True, settings: str | None = None, model: str | Path | mujoco.MjModel | None = None,
+             projection: bool | None = None, settings: str | None = None, model: str | Path | mujoco.MjModel | None = None,
              joint_map: dict[str, str] | None = None, on_tick: Callable | None = None,
              progress: bool = False, warmup: float = 2.0, keyframe: str = "stand",
              perturb: Callable[[mujoco.MjModel, mujoco.MjData, float], None] | None = None,
              stop_on_fall: bool = True, log: str | Path | None = None,
              observer: Callable | None = None, controller_time_offset: float | Callable[[float], float] = 0.0) -> Result:
     """Runs Cassie for ``duration`` s at the command (speed, lateral m/s, yaw rate rad/s).
+
+    ``projection``: force the impact-invariant projection on or off (None: as in the settings).
 
     ``on_tick(t, controller, d)`` is called after every control tick (logging, plots);
     ``perturb(m, d, t)`` before every simulation step (terrain, pushes). Metrics of speed are taken
@@ -151,9 +168,8 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
         mujoco.mj_resetDataKeyframe(m, d, key)
     mujoco.mj_forward(m, d)
     text = settings if settings is not None else Controller.default_settings()
-    if not projection:
-        text = text + "\n[osc.projection]\nenabled = false\n" if "[osc.projection]" not in text else text.replace(
-            "[osc.projection]\nenabled = true", "[osc.projection]\nenabled = false")
+    if projection is not None:
+        text = with_projection(text, projection)
     ctrl = Controller(settings=text)
     if log is not None:
         Path(log).parent.mkdir(parents=True, exist_ok=True)
