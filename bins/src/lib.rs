@@ -1,1 +1,15 @@
-//! The robot binary library (see main.rs).
+//! The robot binary's library: everything `cassie-control` runs, testable without a process.
+//!
+//! * [`robot::Robot`]: one robot-out packet → heel solve ([`heel`]) → estimator (2 kHz) →
+//!   controller (1 kHz, every second packet) → supervisor ([`safety`]) → clamp → user-in.
+//! * [`run`]: the loop over any `cassie_io::ControllerTransport` and the shutdown sequence.
+//! * [`timing`]: the latency histogram; [`records`]: the MCAP channels.
+#![warn(missing_docs)]
+
+pub mod cli;
+pub mod heel;
+pub mod records;
+pub mod robot;
+pub mod run;
+pub mod safety;
+pub mod timing;

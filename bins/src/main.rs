@@ -1,2 +1,128 @@
-//! cassie-control robot binary.
-fn main() {}
+//! `cassie-control`: the robot binary. See `cassie-control --help` and the library docs.
+
+use cassie_io::{ShmController, ShmSettings, UdpController, UdpSettings};
+use cassie_robot::cli::{Args, TransportKind};
+use cassie_robot::robot::{CommandSource, Logs, Robot, RobotConfig};
+use cassie_robot::run::{LoopSettings, LoopStats, run};
+use cassie_robot::safety::SafetySettings;
+use clap::Parser;
+use controller::{Controller, ControllerSettings};
+use estimator::{EstimatorSettings, StateEstimator};
+use mcap_log::{LoggerSettings, MultiLogger};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+fn build(args: &Args) -> Result<Robot, String> {
+    let settings = ControllerSettings::from_file(&args.settings).map_err(|e| format!("{}: {e}", args.settings.display()))?;
+    let cassie = dynamics::Cassie::shipped().map_err(|e| format!("model: {e}"))?;
+    let est_settings = match &args.estimator_settings {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            EstimatorSettings::from_toml_str(&text).map_err(|e| format!("{}: {e}", p.display()))?
+        }
+        None => EstimatorSettings::default(),
+    };
+    let estimator = StateEstimator::new(&cassie, est_settings).map_err(|e| format!("estimator: {e}"))?;
+    let controller = Controller::new(cassie, settings).map_err(|e| format!("controller: {e}"))?;
+    let safety = SafetySettings {
+        velocity_trip: args.velocity_trip,
+        damping_gain: args.damping_gain,
+        watchdog_s: args.watchdog_ms * 1e-3,
+        restart_gap_s: args.restart_gap_ms * 1e-3,
+        bad_data_limit: args.bad_data_limit,
+        arm_on_connect: args.arm_on_connect,
+        ..SafetySettings::default()
+    };
+    let command = match args.speed {
+        Some(vx) => CommandSource::Constant([vx, args.lateral, args.yaw_rate]),
+        None => CommandSource::Radio([args.radio_scale[0], args.radio_scale[1], args.radio_scale[2]]),
+    };
+    let logs = match &args.log {
+        Some(path) => {
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            }
+            let mut b = MultiLogger::builder(path, LoggerSettings { capacity: 8192, ..LoggerSettings::default() }).map_err(|e| e.to_string())?;
+            let tick = b.channel().map_err(|e| e.to_string())?;
+            let robot = b.channel().map_err(|e| e.to_string())?;
+            let safety = b.channel_with_capacity(1024).map_err(|e| e.to_string())?;
+            let timing = b.channel_with_capacity(8).map_err(|e| e.to_string())?;
+            let logger = b.start().map_err(|e| e.to_string())?;
+            Some(Logs { tick, robot, safety, timing, logger })
+        }
+        None => None,
+    };
+    let cfg = RobotConfig { safety, command, deadline_ns: (args.deadline_us * 1000.0) as u64 };
+    Ok(Robot::new(controller, estimator, cfg, logs))
+}
+
+fn summary(robot: &Robot, stats: &LoopStats, link: cassie_io::LinkStats, log: Option<Result<u64, String>>) -> String {
+    let s = robot.histogram.summary();
+    let c = robot.counters;
+    let log = match log {
+        None => "null".to_string(),
+        Some(Ok(d)) => format!("{{\"dropped\":{d}}}"),
+        Some(Err(e)) => format!("{{\"error\":{e:?}}}"),
+    };
+    format!(
+        "{{\"ended_by\":\"{}\",\"latency_us\":{{\"n\":{},\"median\":{:.2},\"p99\":{:.2},\"p999\":{:.2},\"max\":{:.2},\"deadline\":{:.0},\"deadline_misses\":{}}},\
+\"packets\":{},\"bad\":{},\"invalid\":{},\"seq_bad\":{},\"estimator_bad\":{},\"controller_ticks\":{},\"qp_fallback\":{},\"clamped\":{},\
+\"watchdog\":{},\"damping_packets\":{},\"transport_errors\":{},\"link\":{{\"received\":{},\"lost\":{},\"superseded\":{},\"invalid\":{},\"repeated\":{},\"stale\":{}}},\
+\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{}}}",
+        stats.ended_by, s.n, s.median_us, s.p99_us, s.p999_us, s.max_us, s.deadline_us, s.deadline_misses,
+        c.packets, c.bad, c.invalid, c.seq_bad, c.estimator_bad, c.controller_ticks, c.qp_fallback, c.clamped,
+        c.watchdog, c.damping_packets, stats.transport_errors, link.received, link.lost, link.superseded, link.invalid, link.repeated, link.stale,
+        robot.supervisor.damping().map_or("", |r| r.as_str()), robot.time(), log
+    )
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&stop)) {
+            eprintln!("cassie-control: cannot install the signal handler: {e}");
+            return ExitCode::FAILURE;
+        }
+    }
+    let mut robot = match build(&args) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("cassie-control: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let ls = LoopSettings { duration: args.duration.map(Duration::from_secs_f64), ..LoopSettings::default() };
+    let (stats, link) = match args.transport {
+        TransportKind::Shm => match ShmController::new(&ShmSettings::with_prefix(args.shm_prefix.clone())) {
+            Ok(mut l) => {
+                eprintln!("cassie-control: shm services {}/robot_out, {}/robot_in; running", args.shm_prefix, args.shm_prefix);
+                let s = run(&mut robot, &mut l, &ls, &stop);
+                (s, cassie_io::ControllerTransport::stats(&l))
+            }
+            Err(e) => {
+                eprintln!("cassie-control: shared memory: {e}");
+                return ExitCode::FAILURE;
+            }
+        },
+        TransportKind::Udp => {
+            let us = UdpSettings { local: args.udp_local, peer: args.udp_robot, source: None };
+            match UdpController::new(&us) {
+                Ok(mut l) => {
+                    eprintln!("cassie-control: udp {} ↔ {}; running", args.udp_local, args.udp_robot);
+                    let s = run(&mut robot, &mut l, &ls, &stop);
+                    (s, cassie_io::ControllerTransport::stats(&l))
+                }
+                Err(e) => {
+                    eprintln!("cassie-control: udp: {e}");
+                    return ExitCode::FAILURE;
+                }
+            }
+        }
+    };
+    let log = robot.finish_log();
+    println!("{}", summary(&robot, &stats, link, log));
+    ExitCode::SUCCESS
+}

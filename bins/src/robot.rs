@@ -1,0 +1,399 @@
+//! One robot-out packet in, one user-in out: heel solve, estimator (2 kHz), controller (1 kHz),
+//! supervisor, clamp. Allocation-free after the first packet (the estimator reset allocates a
+//! kinematics scratch once), besides the one allocation per QP solve inside Clarabel.
+
+use crate::heel::HeelSolver;
+use crate::records::{RobotTick, SafetyEvent, Timing};
+use crate::safety::{DampReason, Mode, PacketFacts, SafetySettings, Supervisor, clamp_torques, damping_torques};
+use crate::timing::Histogram;
+use cassie_io::model::{MEASURED, MOTOR_JOINT, NUM_MOTORS};
+use cassie_io::{CassieOut, CassieUserIn, HeaderInfo, Received, SeqStatus};
+use controller::{Controller, TickRecord};
+use dynamics::{Data, forward_kinematics, point_position};
+use estimator::{EstimatorOutput, EstimatorStatus, SensorSample, StateEstimator};
+use mcap_log::{Channel, MultiLogger};
+use nalgebra::Vector3;
+use std::time::Instant;
+
+/// Packet period (s).
+pub const PACKET_DT: f64 = 0.0005;
+/// Controller period (s).
+pub const CONTROL_DT: f64 = 0.001;
+
+/// Where the speed command comes from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CommandSource {
+    /// A constant (vx, vy m/s, yaw rate rad/s).
+    Constant([f64; 3]),
+    /// The radio sticks: vx = ch0 (LV)·max[0], vy = ch1 (LH)·max[1], yaw rate = ch3 (RH)·max[2].
+    Radio([f64; 3]),
+}
+
+/// A received packet, good or not.
+#[derive(Clone, Copy, Debug)]
+pub enum Incoming {
+    /// Valid payload (its sequence status may still be bad).
+    Valid(Received<CassieOut>),
+    /// Payload failed validation; header info only.
+    Invalid(HeaderInfo),
+}
+
+/// The log channels.
+pub struct Logs {
+    /// The controller's ticks.
+    pub tick: Channel<TickRecord>,
+    /// One record per packet.
+    pub robot: Channel<RobotTick>,
+    /// Safety transitions.
+    pub safety: Channel<SafetyEvent>,
+    /// Timing summaries.
+    pub timing: Channel<Timing>,
+    /// The logger (finished at exit).
+    pub logger: MultiLogger,
+}
+
+/// Counters reported at exit.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Counters {
+    /// Packets processed.
+    pub packets: u64,
+    /// Packets judged bad (invalid, repeated/stale, estimator or heel failure).
+    pub bad: u64,
+    /// Invalid payloads.
+    pub invalid: u64,
+    /// Repeated or stale sequence numbers.
+    pub seq_bad: u64,
+    /// Estimator steps not ok.
+    pub estimator_bad: u64,
+    /// Controller ticks.
+    pub controller_ticks: u64,
+    /// Controller ticks whose command was not the QP's.
+    pub qp_fallback: u64,
+    /// Torques changed by the final clamp.
+    pub clamped: u64,
+    /// Watchdog expiries.
+    pub watchdog: u64,
+    /// Packets sent while damping.
+    pub damping_packets: u64,
+}
+
+/// Static configuration of [`Robot`].
+#[derive(Clone, Copy, Debug)]
+pub struct RobotConfig {
+    /// Safety settings.
+    pub safety: SafetySettings,
+    /// Command source.
+    pub command: CommandSource,
+    /// Latency deadline (ns).
+    pub deadline_ns: u64,
+}
+
+/// The robot-side control stack.
+pub struct Robot {
+    controller: Controller,
+    estimator: StateEstimator,
+    heel: HeelSolver,
+    /// The supervisor.
+    pub supervisor: Supervisor,
+    cfg: RobotConfig,
+    t: f64,
+    started: bool,
+    initialized: bool,
+    t_ctrl: f64,
+    ctrl_tau: [f64; NUM_MOTORS],
+    motor_velocity: [f64; NUM_MOTORS],
+    est: Option<EstimatorOutput>,
+    last_fresh: Option<Instant>,
+    last_event: (Mode, Option<DampReason>),
+    command: [f64; 3],
+    /// Latency histogram.
+    pub histogram: Histogram,
+    /// Counters.
+    pub counters: Counters,
+    logs: Option<Logs>,
+    t0: Instant,
+    last_record: RobotTick,
+}
+
+fn seq_name(s: SeqStatus) -> &'static str {
+    match s {
+        SeqStatus::First => "first",
+        SeqStatus::InOrder => "in_order",
+        SeqStatus::Gap { .. } => "gap",
+        SeqStatus::Repeated => "repeated",
+        SeqStatus::Stale => "stale",
+    }
+}
+
+impl Robot {
+    /// Builds the stack (allocates).
+    pub fn new(controller: Controller, estimator: StateEstimator, cfg: RobotConfig, logs: Option<Logs>) -> Self {
+        let heel = HeelSolver::new(controller.cassie());
+        Self {
+            controller,
+            estimator,
+            heel,
+            supervisor: Supervisor::new(cfg.safety),
+            cfg,
+            t: 0.0,
+            started: false,
+            initialized: false,
+            t_ctrl: f64::NEG_INFINITY,
+            ctrl_tau: [0.0; NUM_MOTORS],
+            motor_velocity: [0.0; NUM_MOTORS],
+            est: None,
+            last_fresh: None,
+            last_event: (Mode::Damping, Some(DampReason::NotArmed)),
+            command: [0.0; 3],
+            histogram: Histogram::new(cfg.deadline_ns),
+            counters: Counters::default(),
+            logs,
+            t0: Instant::now(),
+            last_record: RobotTick::EMPTY,
+        }
+    }
+
+    fn log_ns(&self) -> u64 {
+        self.t0.elapsed().as_nanos() as u64
+    }
+
+    /// Logs a safety event.
+    pub fn event(&self, event: &'static str, reason: Option<DampReason>) {
+        if let Some(l) = &self.logs {
+            l.safety.log(self.log_ns(), &SafetyEvent { t: self.t, event, reason: reason.map_or("", DampReason::as_str) });
+        }
+    }
+
+    /// Time since the last fresh packet, if any arrived.
+    pub fn since_fresh(&self, now: Instant) -> Option<f64> {
+        self.last_fresh.map(|t| now.saturating_duration_since(t).as_secs_f64())
+    }
+
+    /// First good packet: the estimator starts from the IMU orientation, the encoders, the pelvis
+    /// above the lowest contact point (ground at z = 0), at rest.
+    fn initialize(&mut self, jp: &[f64; 16], jv: &[f64; 16], quat: [f64; 4]) {
+        let cassie = self.controller.cassie();
+        let mut q = [0.0; 23];
+        let n = quat.iter().map(|x| x * x).sum::<f64>().sqrt();
+        for k in 0..4 {
+            q[3 + k] = quat[k] / n;
+        }
+        q[7..].copy_from_slice(jp);
+        let mut data = Data::new(&cassie.model);
+        let mut z_min = 0.0f64;
+        if forward_kinematics(&cassie.model, &mut data, &q).is_ok() {
+            z_min = f64::INFINITY;
+            for foot in &cassie.contacts {
+                for c in foot {
+                    z_min = z_min.min(point_position(&data, c.body, &c.point).z);
+                }
+            }
+        }
+        q[2] = if z_min.is_finite() { -z_min } else { 1.0 };
+        let mut v = [0.0; 22];
+        v[6..].copy_from_slice(jv);
+        self.estimator.reset(&q, &v);
+        self.initialized = true;
+    }
+
+    fn command_for(&self, out: &CassieOut) -> [f64; 3] {
+        match self.cfg.command {
+            CommandSource::Constant(c) => c,
+            CommandSource::Radio(max) => {
+                let ch = &out.pelvis.radio.channel;
+                let s = |x: f64, m: f64| if x.is_finite() { x.clamp(-1.0, 1.0) * m } else { 0.0 };
+                [s(ch[0], max[0]), s(ch[1], max[1]), s(ch[3], max[2])]
+            }
+        }
+    }
+
+    /// Processes one packet; returns the command to publish.
+    pub fn on_packet(&mut self, incoming: Incoming, t_in: Instant) -> CassieUserIn {
+        self.counters.packets += 1;
+        let gap_s = self.since_fresh(t_in).unwrap_or(0.0);
+        self.last_fresh = Some(t_in);
+        let (info, out) = match incoming {
+            Incoming::Valid(r) => (r.info, Some(r.msg)),
+            Incoming::Invalid(info) => {
+                self.counters.invalid += 1;
+                (info, None)
+            }
+        };
+        // Packet time from sequence numbers (robust to loss; bad sequence numbers do not advance it).
+        let mut seq_lost = 0u8;
+        match info.status {
+            SeqStatus::First => {}
+            SeqStatus::InOrder => self.t += PACKET_DT,
+            SeqStatus::Gap { lost } => {
+                seq_lost = lost;
+                self.t += PACKET_DT * f64::from(lost + 1);
+            }
+            SeqStatus::Repeated | SeqStatus::Stale => self.counters.seq_bad += 1,
+        }
+        if !self.started && matches!(info.status, SeqStatus::First) {
+            self.started = true;
+        }
+        let mut good = out.is_some() && !info.status.is_bad();
+        let mut est_status = "none";
+        let mut motors_enabled = false;
+        let mut calibrated = true;
+        let mut max_rate = 0.0f64;
+        if let (Some(o), true) = (out.as_ref(), good) {
+            let radio = &o.pelvis.radio;
+            motors_enabled = radio.channel[8] == 1.0 && radio.radio_receiver_signal_good && radio.receiver_medulla_signal_good;
+            calibrated = o.is_calibrated;
+            let mut js = o.joint_state();
+            let heel = self.heel.solve(self.controller.cassie(), &js.position, &js.velocity);
+            let hj = self.heel.joint_indices();
+            for k in 0..2 {
+                js.position[hj[k]] = heel.angle[k];
+                js.velocity[hj[k]] = heel.rate[k];
+            }
+            for (i, &j) in MOTOR_JOINT.iter().enumerate() {
+                self.motor_velocity[i] = js.velocity[j];
+            }
+            for j in 0..16 {
+                if MEASURED[j] {
+                    max_rate = max_rate.max(js.velocity[j].abs());
+                }
+            }
+            let imu = o.imu();
+            if !self.initialized {
+                self.initialize(&js.position, &js.velocity, imu.orientation_wxyz);
+            }
+            let sample = SensorSample {
+                t: self.t,
+                gyro: Vector3::from(imu.gyro),
+                accel: Vector3::from(imu.accel),
+                joint_position: js.position,
+                joint_velocity: js.velocity,
+            };
+            let e = self.estimator.step(&sample, None);
+            est_status = e.status.as_str();
+            let est_ok = e.status.is_ok() || matches!(e.status, EstimatorStatus::RejectedDt(estimator::DtFault::TooLarge));
+            if !est_ok {
+                self.counters.estimator_bad += 1;
+            }
+            good = heel.ok && est_ok;
+            self.est = Some(e);
+            self.command = self.command_for(o);
+        }
+        if !good {
+            self.counters.bad += 1;
+        }
+        let facts = PacketFacts { motors_enabled: motors_enabled || !good, calibrated, max_joint_rate: max_rate, good, gap_s, seq_lost };
+        // A bad packet says nothing about the radio: keep the last verdict by not tripping on it.
+        let mode = self.supervisor.on_packet(&facts);
+        // Controller at 1 kHz on good data (also while damping, so it stays warm).
+        if good && self.t - self.t_ctrl >= CONTROL_DT - 1e-9 {
+            if let Some(e) = self.est {
+                let cmd = fsm::Command { vx: self.command[0], vy: self.command[1], yaw_rate: self.command[2] };
+                let (mut tau, info) = self.controller.step(self.t, &e.q, &e.v, cmd, Some(e.contacts));
+                self.counters.clamped += u64::from(clamp_torques(&mut tau));
+                self.counters.controller_ticks += 1;
+                if info.command != osc::Command::Qp {
+                    self.counters.qp_fallback += 1;
+                }
+                if info.command == osc::Command::Damping {
+                    self.supervisor.trip(DampReason::BadData);
+                }
+                self.ctrl_tau = tau;
+                self.t_ctrl = self.t;
+                if let Some(l) = &self.logs {
+                    l.tick.log(self.log_ns(), self.controller.record());
+                }
+            }
+        }
+        let mode = if self.supervisor.damping().is_some() { Mode::Damping } else { mode };
+        let tau = match mode {
+            Mode::Running => {
+                self.supervisor.set_last_good(&self.ctrl_tau);
+                self.ctrl_tau
+            }
+            Mode::Fallback => self.supervisor.fallback_torques(),
+            Mode::Damping => {
+                self.counters.damping_packets += 1;
+                damping_torques(&self.motor_velocity, self.cfg.safety.damping_gain, self.cfg.safety.damping_cap)
+            }
+        };
+        self.note_transition(mode);
+        let mut tau = tau;
+        self.counters.clamped += u64::from(clamp_torques(&mut tau));
+        self.last_record = RobotTick {
+            t: self.t,
+            latency_us: 0.0,
+            mode: mode as u8,
+            reason: self.supervisor.damping().map_or("", DampReason::as_str),
+            seq: seq_name(info.status),
+            estimator: est_status,
+            good,
+            torque: tau,
+            motor_velocity: self.motor_velocity,
+            contacts: self.est.map_or([false; 2], |e| e.contacts),
+            pelvis: self.est.map_or([0.0; 3], |e| [e.q[0], e.q[1], e.q[2]]),
+            command: self.command,
+        };
+        CassieUserIn::from_motor_torques_clamped(&tau)
+    }
+
+    fn note_transition(&mut self, mode: Mode) {
+        let now = (mode, self.supervisor.damping());
+        if now != self.last_event {
+            let name = match mode {
+                Mode::Running => "running",
+                Mode::Fallback => "fallback",
+                Mode::Damping => "damping",
+            };
+            self.event(name, now.1);
+            self.last_event = now;
+        }
+    }
+
+    /// After the packet's answer was sent: latency into the histogram and the log.
+    pub fn after_send(&mut self, t_in: Instant, t_out: Instant) {
+        let ns = t_out.saturating_duration_since(t_in).as_nanos() as u64;
+        self.histogram.record(ns);
+        self.last_record.latency_us = ns as f64 / 1000.0;
+        if let Some(l) = &self.logs {
+            l.robot.log(self.log_ns(), &self.last_record);
+            if self.histogram.n % 2000 == 0 {
+                l.timing.log(self.log_ns(), &Timing::from_histogram(&self.histogram, false));
+            }
+        }
+    }
+
+    /// No fresh packet: the command to send (damping from the last q̇, zero once that is older
+    /// than `stale_damping_s`), and whether the watchdog has expired.
+    pub fn on_silence(&mut self, now: Instant, reason: DampReason) -> CassieUserIn {
+        let age = self.since_fresh(now).unwrap_or(f64::INFINITY);
+        let s = self.cfg.safety;
+        let tau = if age <= s.stale_damping_s { damping_torques(&self.motor_velocity, s.damping_gain, s.damping_cap) } else { [0.0; NUM_MOTORS] };
+        self.counters.damping_packets += 1;
+        let now_ev = (Mode::Damping, Some(reason));
+        if now_ev != self.last_event {
+            self.event(if reason == DampReason::Watchdog { "watchdog" } else { "damping" }, Some(reason));
+            self.last_event = now_ev;
+        }
+        CassieUserIn::from_motor_torques_clamped(&tau)
+    }
+
+    /// Damping for the current state (shutdown), from the last q̇.
+    pub fn damping_command(&self) -> CassieUserIn {
+        let s = self.cfg.safety;
+        CassieUserIn::from_motor_torques_clamped(&damping_torques(&self.motor_velocity, s.damping_gain, s.damping_cap))
+    }
+
+    /// Logs the final histogram and finishes the log; returns records dropped (if logging).
+    pub fn finish_log(&mut self) -> Option<Result<u64, String>> {
+        let logs = self.logs.take()?;
+        logs.timing.log(self.t0.elapsed().as_nanos() as u64, &Timing::from_histogram(&self.histogram, true));
+        let dropped = logs.tick.dropped() + logs.robot.dropped() + logs.safety.dropped() + logs.timing.dropped();
+        drop((logs.tick, logs.robot, logs.safety, logs.timing));
+        Some(logs.logger.finish().map(|_| dropped).map_err(|e| e.to_string()))
+    }
+
+    /// Packet time (s).
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+}
