@@ -18,7 +18,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 SPEEDS = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
-EXTRA = [(0.5, 0.3, 0.0), (0.5, -0.3, 0.0), (1.0, 0.0, 0.5)]
+EXTRA = [(0.5, 0.3, 0.0), (0.5, -0.3, 0.0), (1.0, 0.0, 0.5), (1.0, 0.0, -0.5)]
 DOC = Path(__file__).resolve().parents[4] / "docs" / "experiments.md"
 
 
@@ -50,13 +50,14 @@ def table(rows: list[dict]) -> str:
     def key(r):
         c = r["command"]
         return (c[2] != 0, c[1] != 0, c[1], c[0], not r["projection"])
-    lines = ["| command vx, vy (m/s), yaw rate (rad/s) | projection | fell (s) | achieved vx | achieved vy | strides with flight |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| command vx, vy (m/s), yaw rate (rad/s) | projection | fell (s) | achieved vx | achieved vy | achieved yaw rate | strides with flight |",
+             "|---|---|---|---|---|---|---|"]
     for r in sorted(rows, key=key):
         c = r["command"]
         fell = f"**fell at {r['time_to_fall']:.1f}**" if r["fell"] else "no"
         lines.append(f"| {c[0]:.1f}, {c[1]:+.1f}, {c[2]:.1f} | {'on' if r['projection'] else 'off'} | {fell} | "
-                     f"{r['mean_speed']:.2f} | {r['mean_lateral_speed']:+.2f} | {r['strides_with_flight']}/{r['strides']} |")
+                     f"{r['mean_speed']:.2f} | {r['mean_lateral_speed']:+.2f} | {r['mean_yaw_rate']:+.2f} | "
+                     f"{r['strides_with_flight']}/{r['strides']} |")
     return "\n".join(lines)
 
 

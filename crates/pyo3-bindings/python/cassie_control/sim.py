@@ -236,7 +236,9 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
     mean_v = vel.mean(axis=0)  # (sagittal, lateral) in the heading frame, yaw rate
     air = np.array(air, dtype=bool)
     # Strides after the warm-up, cut at the nominal touchdowns of the left foot.
-    stride = 2 * 0.4  # nominal LS + LF + RS + RF (s)
+    import tomllib
+    gait = tomllib.loads(text).get("gait", {})
+    stride = 2 * (gait.get("stance_duration", 0.30) + gait.get("flight_duration", 0.10))  # LS+LF+RS+RF (s)
     first = int(math.ceil(warmup / stride))
     n_stride = max(0, int(len(air) * CONTROL_DT / stride) - first)
     with_flight = 0
