@@ -17,6 +17,7 @@ earlier, as on the robot where the estimator runs on the last sensor packet.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -42,15 +43,9 @@ ENCODER_RATE_STD = 0.02
 #: push-off). Height is unobservable (IMU + kinematics), and the rear point rises 1-5 mm per
 #: stance (the foot rolls), so the height drifted ~4 cm/s; the flat-ground prior measures each new
 #: contact's height: the rear site is at z = -5 +- 6 mm at touchdown in this model (soft contact).
-MUJOCO_SETTINGS = """
-[ekf]
-ground_height_std = 0.006
-ground_height = -0.005
-[ekf.contact]
-knee_threshold = -0.1
-heel_threshold = -0.07
-release_margin = 0.02
-"""
+#: The estimator settings for our MuJoCo model, shipped as ``config/estimator.toml`` (why each
+#: value differs from the authors' is written there).
+MUJOCO_SETTINGS = (Path(__file__).resolve().parents[4] / "config" / "estimator.toml").read_text()
 
 
 def roll_pitch_yaw(q: np.ndarray) -> np.ndarray:
