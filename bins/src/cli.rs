@@ -72,6 +72,11 @@ pub struct Args {
     /// Latency deadline (µs) for the miss count.
     #[arg(long, default_value_t = 400.0)]
     pub deadline_us: f64,
+    /// Accepted margin (rad) beyond Agility's joint ranges when validating robot-out (cassie-io's
+    /// `OutLimits::position_margin`). The MuJoCo model's toe range (−2.8…0 rad) is wider than the
+    /// hardware's (−140°…−30°) and the controller uses it at push-off: use 0.4 with the bridge.
+    #[arg(long, default_value_t = 0.2)]
+    pub position_margin: f64,
     /// Stop after this many seconds (tests); otherwise run until SIGINT/SIGTERM.
     #[arg(long)]
     pub duration: Option<f64>,

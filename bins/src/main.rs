@@ -70,11 +70,11 @@ fn summary(robot: &Robot, stats: &LoopStats, link: cassie_io::LinkStats, log: Op
         "{{\"ended_by\":\"{}\",\"latency_us\":{{\"n\":{},\"median\":{:.2},\"p99\":{:.2},\"p999\":{:.2},\"max\":{:.2},\"deadline\":{:.0},\"deadline_misses\":{}}},\
 \"packets\":{},\"bad\":{},\"invalid\":{},\"seq_bad\":{},\"estimator_bad\":{},\"controller_ticks\":{},\"qp_fallback\":{},\"clamped\":{},\
 \"watchdog\":{},\"damping_packets\":{},\"transport_errors\":{},\"link\":{{\"received\":{},\"lost\":{},\"superseded\":{},\"invalid\":{},\"repeated\":{},\"stale\":{}}},\
-\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{}}}",
+\"last_invalid\":\"{}\",\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{}}}",
         stats.ended_by, s.n, s.median_us, s.p99_us, s.p999_us, s.max_us, s.deadline_us, s.deadline_misses,
         c.packets, c.bad, c.invalid, c.seq_bad, c.estimator_bad, c.controller_ticks, c.qp_fallback, c.clamped,
         c.watchdog, c.damping_packets, stats.transport_errors, link.received, link.lost, link.superseded, link.invalid, link.repeated, link.stale,
-        robot.supervisor.damping().map_or("", |r| r.as_str()), robot.time(), log
+        robot.last_invalid, robot.supervisor.damping().map_or("", |r| r.as_str()), robot.time(), log
     )
 }
 
@@ -95,9 +95,11 @@ fn main() -> ExitCode {
         }
     };
     let ls = LoopSettings { duration: args.duration.map(Duration::from_secs_f64), ..LoopSettings::default() };
+    let limits = cassie_io::OutLimits { position_margin: args.position_margin, ..cassie_io::OutLimits::default() };
     let (stats, link) = match args.transport {
         TransportKind::Shm => match ShmController::new(&ShmSettings::with_prefix(args.shm_prefix.clone())) {
             Ok(mut l) => {
+                l.set_limits(limits);
                 eprintln!("cassie-control: shm services {}/robot_out, {}/robot_in; running", args.shm_prefix, args.shm_prefix);
                 let s = run(&mut robot, &mut l, &ls, &stop);
                 (s, cassie_io::ControllerTransport::stats(&l))
@@ -111,6 +113,7 @@ fn main() -> ExitCode {
             let us = UdpSettings { local: args.udp_local, peer: args.udp_robot, source: None };
             match UdpController::new(&us) {
                 Ok(mut l) => {
+                    l.set_limits(limits);
                     eprintln!("cassie-control: udp {} ↔ {}; running", args.udp_local, args.udp_robot);
                     let s = run(&mut robot, &mut l, &ls, &stop);
                     (s, cassie_io::ControllerTransport::stats(&l))

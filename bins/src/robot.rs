@@ -34,8 +34,8 @@ pub enum CommandSource {
 pub enum Incoming {
     /// Valid payload (its sequence status may still be bad).
     Valid(Received<CassieOut>),
-    /// Payload failed validation; header info only.
-    Invalid(HeaderInfo),
+    /// Payload failed validation: header info and the error.
+    Invalid(HeaderInfo, cassie_io::DecodeError),
 }
 
 /// The log channels.
@@ -113,6 +113,8 @@ pub struct Robot {
     logs: Option<Logs>,
     t0: Instant,
     last_record: RobotTick,
+    /// Field of the last invalid packet ("" if none).
+    pub last_invalid: &'static str,
 }
 
 fn seq_name(s: SeqStatus) -> &'static str {
@@ -150,6 +152,7 @@ impl Robot {
             logs,
             t0: Instant::now(),
             last_record: RobotTick::EMPTY,
+            last_invalid: "",
         }
     }
 
@@ -214,8 +217,12 @@ impl Robot {
         self.last_fresh = Some(t_in);
         let (info, out) = match incoming {
             Incoming::Valid(r) => (r.info, Some(r.msg)),
-            Incoming::Invalid(info) => {
+            Incoming::Invalid(info, err) => {
                 self.counters.invalid += 1;
+                self.last_invalid = match err {
+                    cassie_io::DecodeError::WrongLength { .. } => "length",
+                    cassie_io::DecodeError::NonFinite { field, .. } | cassie_io::DecodeError::OutOfRange { field, .. } => field.name,
+                };
                 (info, None)
             }
         };
@@ -324,7 +331,7 @@ impl Robot {
             latency_us: 0.0,
             mode: mode as u8,
             reason: self.supervisor.damping().map_or("", DampReason::as_str),
-            seq: seq_name(info.status),
+            seq: if out.is_none() { self.last_invalid } else { seq_name(info.status) },
             estimator: est_status,
             good,
             torque: tau,

@@ -9,8 +9,11 @@ use std::time::{Duration, Instant};
 /// Loop settings.
 #[derive(Clone, Copy, Debug)]
 pub struct LoopSettings {
-    /// Busy-poll this long after each packet before yielding the CPU between polls.
+    /// Busy-poll this long after each packet, then sleep `poll_sleep` between polls (run the
+    /// binary with real-time priority, e.g. `chrt -f 40`, so the sleeps wake on time).
     pub spin: Duration,
+    /// Sleep between polls after `spin`.
+    pub poll_sleep: Duration,
     /// While silent, send a (damping or zero) command this often (cassiectrl sends every 1 ms).
     pub keepalive: Duration,
     /// Stop after this long (tests), if set.
@@ -24,7 +27,8 @@ pub struct LoopSettings {
 impl Default for LoopSettings {
     fn default() -> Self {
         Self {
-            spin: Duration::from_micros(400),
+            spin: Duration::from_micros(50),
+            poll_sleep: Duration::from_micros(40),
             keepalive: Duration::from_millis(1),
             duration: None,
             shutdown_damping: Duration::from_millis(200),
@@ -53,7 +57,7 @@ fn poll<T: ControllerTransport>(link: &mut T, stats: &mut LoopStats) -> Option<I
     match link.recv_out() {
         Ok(Some(r)) => Some(Incoming::Valid(r)),
         Ok(None) => None,
-        Err(TransportError::Invalid { info, .. }) => Some(Incoming::Invalid(info)),
+        Err(TransportError::Invalid { info, error }) => Some(Incoming::Invalid(info, error)),
         Err(_) => {
             stats.transport_errors += 1;
             None
@@ -89,7 +93,7 @@ pub fn iterate<T: ControllerTransport>(robot: &mut Robot, link: &mut T, s: &Loop
         if waited < s.spin {
             core::hint::spin_loop();
         } else {
-            std::thread::yield_now();
+            std::thread::sleep(s.poll_sleep);
         }
     }
 }

@@ -8,6 +8,7 @@ mod controller_py;
 mod dynamics_py;
 mod errors;
 mod estimator_py;
+mod io_py;
 mod osc_py;
 
 use pyo3::prelude::*;
@@ -23,6 +24,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<dynamics_py::Dynamics>()?;
     controller_py::register(m)?;
     estimator_py::register(m)?;
+    io_py::register(m)?;
     osc_py::register(m)?;
     m.add("CassieControlError", m.py().get_type::<CassieControlError>())?;
     m.add("ShapeError", m.py().get_type::<ShapeError>())?;

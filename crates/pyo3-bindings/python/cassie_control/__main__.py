@@ -19,6 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("cassie_control.run", "run Cassie in MuJoCo under the Rust controller; prints a JSON line"),
     "speed-table": ("cassie_control.experiments",
                     "commanded vs achieved speed over the range, projection on/off; rewrites docs/experiments.md"),
+    "bridge": ("cassie_control.bridge", "MuJoCo plays Cassie in real time for the robot binary over shm/udp (fault injection)"),
     "trials": ("cassie_control.trials", "seeded robustness trials of the projection under uncertainty; rewrites docs/experiments.md"),
 }
 

@@ -1,0 +1,178 @@
+"""``python -m cassie_control bridge``: MuJoCo plays Cassie for the robot binary.
+
+The bridge steps MuJoCo in real time (2 kHz physics, sleeping to the wall clock), publishes
+robot-out after every step through the same transport the robot uses (``RobotLink``: iceoryx2
+shared memory or Agility's UDP, built with cassie-io's conversions) and applies the newest
+torques it received. Like Agility's simulator it waits for the controller's first packet before it
+starts the clock, zeroes the input after 10 ms without commands, and treats radio channel 8
+(SA) ≠ 1 as STO (zero torque). Only what the robot measures is sent (no heel-spring angle).
+
+Fault injection (times in s of simulated time, all optional): ``--drop-at/--drop-for`` (publish
+nothing), ``--nan-at/--nan-for`` (NaN gyro: invalid packets), ``--repeat-at/--repeat-for``
+(repeated sequence number), ``--kill-at/--kill-for`` (SA = 0, then back to 1: a re-arm edge),
+``--rearm-at`` (SA 0 for 20 ms then 1), ``--stop-at`` (the bridge exits: peer stop).
+
+Prints one JSON line at exit: fell, time_to_fall, mean_speed (after 2 s), packets, commands
+received, overruns (steps more than 1 ms late). ``--record FILE.npz`` keeps the time series
+(t, pelvis position, applied torques, motor velocities).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from . import model_path
+from ._native import RobotLink
+from .sim import FALL_HEIGHT, SIM_DT, ContactSensor, JointMap, actuator_map
+
+#: Motor (actuator) names in Agility's motor order.
+MOTORS = [f"{j}_{side}_motor" for side in ("left", "right") for j in ("hip_roll", "hip_yaw", "hip_pitch", "knee", "toe")]
+#: Agility's simulator zeroes the input after this long without commands (s).
+INPUT_TIMEOUT = 0.010
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--transport", choices=("shm", "udp"), default="shm")
+    p.add_argument("--shm-prefix", default="cassie", help="iceoryx2 service prefix (unique per test)")
+    p.add_argument("--udp-local", default="127.0.0.1:25000", help="robot address to bind (udp)")
+    p.add_argument("--udp-peer", default="127.0.0.1:25001", help="controller address (udp)")
+    p.add_argument("--duration", type=float, default=10.0, help="simulated time to run (s)")
+    p.add_argument("--speed", type=float, default=None,
+                   help="radio left stick (channel 0) set to speed / --radio-scale (with the binary on radio commands)")
+    p.add_argument("--radio-scale", type=float, default=1.5, help="the binary's full-stick speed (m/s)")
+    p.add_argument("--start-timeout", type=float, default=30.0, help="wait this long for the controller's first packet (s)")
+    p.add_argument("--record", type=Path, help="write the time series to this .npz")
+    for name in ("drop", "nan", "repeat", "kill"):
+        p.add_argument(f"--{name}-at", type=float, default=None)
+        p.add_argument(f"--{name}-for", type=float, default=0.1)
+    p.add_argument("--rearm-at", type=float, default=None)
+    p.add_argument("--stop-at", type=float, default=None)
+
+
+def _within(t: float, at: float | None, dur: float) -> bool:
+    return at is not None and at <= t < at + dur
+
+
+def main(args: argparse.Namespace) -> int:
+    m = mujoco.MjModel.from_xml_path(str(model_path("mjcf")))
+    d = mujoco.MjData(m)
+    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "stand")
+    if key >= 0:
+        mujoco.mj_resetDataKeyframe(m, d, key)
+    mujoco.mj_forward(m, d)
+    jm = JointMap(m)
+    act = actuator_map(m, MOTORS)
+    sensor = ContactSensor(m)
+    gyro_adr = m.sensor_adr[m.sensor("imu_gyro").id]
+    accel_adr = m.sensor_adr[m.sensor("imu_accel").id]
+    link = RobotLink(args.transport, prefix=args.shm_prefix, local=args.udp_local, peer=args.udp_peer)
+
+    stop = {"now": False}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.__setitem__("now", True))
+
+    q, v = np.zeros(23), np.zeros(22)
+    radio = np.zeros(16)
+    radio[8] = 1.0
+    if args.speed is not None:
+        radio[0] = max(-1.0, min(1.0, args.speed / args.radio_scale))
+    u = np.zeros(10)
+
+    # Before the clock starts: publish the initial state until the controller answers.
+    jm.state(d, q, v)
+    gyro = d.sensordata[gyro_adr:gyro_adr + 3].copy()
+    accel = d.sensordata[accel_adr:accel_adr + 3].copy()
+    t_wait = time.perf_counter()
+    first = None
+    while first is None:
+        link.send_out(q, v, gyro, accel, radio=radio)
+        first = link.recv_user_in(0.0005)
+        if stop["now"] or time.perf_counter() - t_wait > args.start_timeout:
+            print(json.dumps({"error": "no controller", "waited": time.perf_counter() - t_wait}))
+            return 2
+    last_cmd_wall = time.perf_counter()
+    u[:] = first
+
+    n_steps = int(round(args.duration / SIM_DT))
+    rec = {k: [] for k in ("t", "pelvis", "u", "motor_velocity")} if args.record else None
+    fell_at = None
+    overruns = 0
+    received = 1
+    sent = 0
+    xs = []
+    wall0 = time.perf_counter()
+    k = 0
+    for k in range(n_steps):
+        if stop["now"]:
+            break
+        t = k * SIM_DT
+        if args.stop_at is not None and t >= args.stop_at:
+            break
+        got = link.recv_user_in(0.0)
+        now = time.perf_counter()
+        if got is not None:
+            u[:] = got
+            received += 1
+            last_cmd_wall = now
+        elif now - last_cmd_wall > INPUT_TIMEOUT:
+            u[:] = 0.0
+        radio[8] = 1.0
+        if _within(t, args.kill_at, args.kill_for) or _within(t, args.rearm_at, 0.02):
+            radio[8] = 0.0
+        applied = u if radio[8] == 1.0 else np.zeros(10)
+        d.ctrl[act] = applied
+        jm.state(d, q, v)  # the state this step's sensors belong to
+        mujoco.mj_step(m, d)
+        gyro = d.sensordata[gyro_adr:gyro_adr + 3].copy()
+        accel = d.sensordata[accel_adr:accel_adr + 3].copy()
+        if _within(t, args.nan_at, args.nan_for):
+            gyro[:] = np.nan
+        if not _within(t, args.drop_at, args.drop_for):
+            link.send_out(q, v, gyro, accel, radio=radio, repeat_header=_within(t, args.repeat_at, args.repeat_for))
+            sent += 1
+        feet, other = sensor.read(d)
+        z = float(d.xpos[jm.base_body][2])
+        if fell_at is None and (z < FALL_HEIGHT or other or not np.all(np.isfinite(d.qpos))):
+            fell_at = t
+        if t >= 2.0:
+            xs.append(float(d.qvel[jm.base_v]))
+        if rec is not None and k % 2 == 0:
+            rec["t"].append(t)
+            rec["pelvis"].append(d.xpos[jm.base_body].copy())
+            rec["u"].append(applied.copy())
+            rec["motor_velocity"].append(v[6:][[0, 1, 2, 3, 7, 8, 9, 10, 11, 15]].copy())
+        # Real time: sleep until this step's wall-clock slot ends.
+        due = wall0 + (k + 1) * SIM_DT
+        lag = time.perf_counter() - due
+        if lag < 0:
+            time.sleep(-lag)
+        elif lag > 0.001:
+            overruns += 1
+            if lag > 0.05:  # far behind (descheduled): resynchronise rather than run fast
+                wall0 += lag
+    wall = time.perf_counter() - wall0
+    sim_time = (k + 1) * SIM_DT
+    if rec is not None:
+        args.record.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(args.record, **{k_: np.array(v_) for k_, v_ in rec.items()})
+    out = {
+        "fell": fell_at is not None,
+        "time_to_fall": fell_at,
+        "mean_speed": float(np.mean(xs)) if xs else 0.0,
+        "sim_time": sim_time,
+        "realtime_factor": sim_time / wall if wall > 0 else math.inf,
+        "packets": sent,
+        "commands": received,
+        "overruns": overruns,
+        "link": link.stats(),
+    }
+    print(json.dumps(out), flush=True)
+    return 0

@@ -1,0 +1,145 @@
+//! `cassie_control.RobotLink`: the robot's end of a cassie-io link (iceoryx2 shared memory or
+//! Agility's UDP), so a simulator (the MuJoCo bridge) can play Cassie for the robot binary.
+//! Robot-out is built from the simulator's state with cassie-io's own conversions in the inverse
+//! direction (`CassieOut::set_joint_state`, `set_imu`) on top of `CassieOut::sim_default()`.
+//! Only what the robot measures is sent: the heel springs are not (the binary solves them).
+
+use cassie_io::model::{JointState, NUM_JOINTS};
+use cassie_io::{CassieOut, HeaderState, Imu, PacketHeader, RobotTransport, ShmRobot, ShmSettings, TransportError, UdpRobot, UdpSettings};
+use numpy::{PyArray1, PyReadonlyArrayDyn};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use crate::errors::{CassieControlError, SettingsError, vec_of};
+
+enum Link {
+    Shm(ShmRobot),
+    Udp(UdpRobot),
+}
+
+impl Link {
+    fn t(&mut self) -> &mut dyn RobotTransport {
+        match self {
+            Link::Shm(l) => l,
+            Link::Udp(l) => l,
+        }
+    }
+}
+
+/// The robot's end of a link: `RobotLink("shm", prefix="cassie")` or
+/// `RobotLink("udp", local="127.0.0.1:25000", peer="127.0.0.1:25001")`.
+/// `send_out(q, v, gyro, accel, radio=None, repeat_header=False)` publishes robot-out;
+/// `recv_user_in(timeout=0.0)` returns the newest torques (10,) (N·m, motor order) or None.
+#[pyclass(module = "cassie_control", unsendable)]
+pub struct RobotLink {
+    link: Link,
+    header: HeaderState,
+    last_header: PacketHeader,
+    out: CassieOut,
+    received_invalid: u64,
+}
+
+fn arr<const N: usize>(name: &str, a: &PyReadonlyArrayDyn<'_, f64>) -> PyResult<[f64; N]> {
+    let v = vec_of(name, a, N)?;
+    let mut out = [0.0; N];
+    out.copy_from_slice(&v);
+    Ok(out)
+}
+
+fn io_err(e: TransportError) -> PyErr {
+    CassieControlError::new_err(e.to_string())
+}
+
+#[pymethods]
+impl RobotLink {
+    #[new]
+    #[pyo3(signature = (transport, prefix="cassie", local="10.10.10.3:25000", peer="10.10.10.100:25001"))]
+    fn new(transport: &str, prefix: &str, local: &str, peer: &str) -> PyResult<Self> {
+        let link = match transport {
+            "shm" => Link::Shm(ShmRobot::new(&ShmSettings::with_prefix(prefix)).map_err(|e| SettingsError::new_err(e.to_string()))?),
+            "udp" => {
+                let parse = |s: &str| s.parse::<SocketAddr>().map_err(|e| SettingsError::new_err(format!("{s}: {e}")));
+                let s = UdpSettings { local: parse(local)?, peer: parse(peer)?, source: None };
+                Link::Udp(UdpRobot::new(&s).map_err(|e| SettingsError::new_err(e.to_string()))?)
+            }
+            other => return Err(SettingsError::new_err(format!("transport must be 'shm' or 'udp', got {other:?}"))),
+        };
+        Ok(Self { link, header: HeaderState::new(), last_header: PacketHeader::default(), out: CassieOut::sim_default(), received_invalid: 0 })
+    }
+
+    /// Publishes robot-out from the simulator's state: q (23,) and v (22,) in the model's
+    /// coordinates (the 16 joints go to the motors and joint encoders; q[3:7] is the IMU
+    /// orientation, wxyz), gyro (3,) rad/s and accel (3,) m/s² (specific force) in the IMU frame,
+    /// radio (16,) channels (default: the previous ones; initially channel 8 = 1, motors enabled).
+    /// Values are not checked (NaN passes: fault injection). `repeat_header`: resend the last
+    /// header (a repeated sequence number); `seq_offset`: subtract this from the sequence number
+    /// (a stale one).
+    #[pyo3(signature = (q, v, gyro, accel, radio=None, repeat_header=false, seq_offset=0))]
+    fn send_out(
+        &mut self,
+        q: PyReadonlyArrayDyn<'_, f64>,
+        v: PyReadonlyArrayDyn<'_, f64>,
+        gyro: PyReadonlyArrayDyn<'_, f64>,
+        accel: PyReadonlyArrayDyn<'_, f64>,
+        radio: Option<PyReadonlyArrayDyn<'_, f64>>,
+        repeat_header: bool,
+        seq_offset: u8,
+    ) -> PyResult<()> {
+        let q = arr::<23>("q", &q)?;
+        let v = arr::<22>("v", &v)?;
+        let mut js = JointState::default();
+        js.position.copy_from_slice(&q[7..7 + NUM_JOINTS]);
+        js.velocity.copy_from_slice(&v[6..6 + NUM_JOINTS]);
+        self.out.set_joint_state(&js);
+        self.out.set_imu(&Imu { gyro: arr::<3>("gyro", &gyro)?, accel: arr::<3>("accel", &accel)?, orientation_wxyz: [q[3], q[4], q[5], q[6]] });
+        if let Some(r) = radio {
+            self.out.pelvis.radio.channel = arr::<16>("radio", &r)?;
+        }
+        let mut h = if repeat_header { self.last_header } else { self.header.next_out() };
+        h.seq = h.seq.wrapping_sub(seq_offset);
+        self.last_header = h;
+        self.link.t().send_out_with_header(&self.out, h).map_err(io_err)
+    }
+
+    /// The newest command's torques (10,) (N·m, joint side, motor order), polling up to `timeout`
+    /// seconds; None if nothing arrived. Invalid commands are counted and ignored.
+    #[pyo3(signature = (timeout=0.0))]
+    fn recv_user_in<'py>(&mut self, py: Python<'py>, timeout: f64) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+        let t = Duration::from_secs_f64(timeout.max(0.0));
+        match self.link.t().recv_user_in_timeout(t) {
+            Ok(Some(r)) => {
+                self.header.on_receive(r.header);
+                Ok(Some(PyArray1::from_slice(py, &r.msg.torque)))
+            }
+            Ok(None) => Ok(None),
+            Err(TransportError::Invalid { .. }) => {
+                self.received_invalid += 1;
+                Ok(None)
+            }
+            Err(e) => Err(io_err(e)),
+        }
+    }
+
+    /// Link counters (dict): sent, received, superseded, invalid, repeated, stale, lost, dropped.
+    fn stats<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.link.t().stats();
+        let d = PyDict::new(py);
+        d.set_item("sent", s.sent)?;
+        d.set_item("received", s.received)?;
+        d.set_item("superseded", s.superseded)?;
+        d.set_item("invalid", s.invalid)?;
+        d.set_item("repeated", s.repeated)?;
+        d.set_item("stale", s.stale)?;
+        d.set_item("lost", s.lost)?;
+        d.set_item("dropped_wrong_source", s.dropped_wrong_source)?;
+        d.set_item("dropped_wrong_length", s.dropped_wrong_length)?;
+        Ok(d)
+    }
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<RobotLink>()?;
+    Ok(())
+}
