@@ -33,9 +33,10 @@ pub struct Args {
     /// Controller settings (TOML).
     #[arg(long, default_value = "config/controller.toml")]
     pub settings: PathBuf,
-    /// Estimator settings (TOML; default: the crate's hardware defaults).
-    #[arg(long)]
-    pub estimator_settings: Option<PathBuf>,
+    /// Estimator settings (TOML; the shipped file holds the MuJoCo model's values; "none" = the
+    /// crate's hardware defaults).
+    #[arg(long, default_value = "config/estimator.toml")]
+    pub estimator_settings: PathBuf,
     /// MCAP log file (the controller's ticks, per-packet records, safety events, timing).
     #[arg(long)]
     pub log: Option<PathBuf>,

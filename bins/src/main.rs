@@ -17,7 +17,7 @@ use std::time::Duration;
 fn build(args: &Args) -> Result<Robot, String> {
     let settings = ControllerSettings::from_file(&args.settings).map_err(|e| format!("{}: {e}", args.settings.display()))?;
     let cassie = dynamics::Cassie::shipped().map_err(|e| format!("model: {e}"))?;
-    let est_settings = match &args.estimator_settings {
+    let est_settings = match Some(&args.estimator_settings).filter(|p| p.as_os_str() != "none") {
         Some(p) => {
             let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
             EstimatorSettings::from_toml_str(&text).map_err(|e| format!("{}: {e}", p.display()))?

@@ -376,6 +376,10 @@ impl Robot {
         let s = self.cfg.safety;
         let tau = if age <= s.stale_damping_s { damping_torques(&self.motor_velocity, s.damping_gain, s.damping_cap) } else { [0.0; NUM_MOTORS] };
         self.counters.damping_packets += 1;
+        if let Some(l) = &self.logs {
+            let rec = RobotTick { t: self.t, mode: Mode::Damping as u8, reason: reason.as_str(), seq: "silence", torque: tau, motor_velocity: self.motor_velocity, ..RobotTick::EMPTY };
+            l.robot.log(self.log_ns(), &rec);
+        }
         let now_ev = (Mode::Damping, Some(reason));
         if now_ev != self.last_event {
             self.event(if reason == DampReason::Watchdog { "watchdog" } else { "damping" }, Some(reason));

@@ -1,0 +1,179 @@
+"""The robot binary (``bins/``, ``cassie-control``) against the MuJoCo bridge
+(``python -m cassie_control bridge``), two processes over iceoryx2 shared memory, exactly as the
+binary faces Cassie. Each test uses its own service prefix. Both processes get real-time priority
+(``chrt -f 40``) when the machine allows it: on two shared cores, without it the scheduler
+deschedules either for whole 4-10 ms slices.
+
+* end to end: 10 s at 1.0 m/s, no fall, deadline misses (tick latency > 400 µs) below 1 % of
+  the packets;
+* faults (short runs): watchdog → damping then resume, long silence → latched until re-armed,
+  repeated sequence numbers → fallback then running, NaN → fallback then damping, kill switch →
+  damping then re-arm on SA's rising edge, SIGINT/SIGTERM → damping, zero torque, readable log.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cassie_control import logs
+
+ROOT = Path(__file__).resolve().parents[2]
+BINARY = ROOT / "target" / "release" / "cassie-control"
+#: Deadline misses allowed in the 10 s run, as a fraction of the packets.
+MISS_BOUND = 0.01
+
+
+@pytest.fixture(scope="module")
+def binary() -> Path:
+    cargo = shutil.which("cargo")
+    if cargo is None:
+        pytest.skip("cargo is not installed: cannot build the robot binary (bins/)")
+    subprocess.run([cargo, "build", "--release", "-q", "-p", "cassie-control"], cwd=ROOT, check=True, timeout=1800)
+    return BINARY
+
+
+def _rt() -> list[str]:
+    chrt = shutil.which("chrt")
+    if chrt and subprocess.run([chrt, "-f", "40", "true"], capture_output=True).returncode == 0:
+        return [chrt, "-f", "40"]
+    return []
+
+
+def run_pair(binary: Path, tmp: Path, bridge_args: list[str], bin_args: list[str] | None = None, duration: float = 3.0,
+             signal_at: float | None = None, sig: int = signal.SIGINT):
+    """Starts the binary, then the bridge for ``duration`` s; returns (bridge JSON, binary JSON,
+    log dict, bridge record). With ``signal_at``, the binary runs without --duration and gets
+    ``sig`` that many seconds after the bridge starts."""
+    prefix = f"test_{uuid.uuid4().hex[:12]}"
+    log = tmp / "robot.mcap"
+    rec = tmp / "bridge.npz"
+    cmd = _rt() + [str(binary), "--transport", "shm", "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect",
+                   "--position-margin", "0.4", "--log", str(log)]
+    if signal_at is None:
+        cmd += ["--duration", str(duration + 2.0)]
+    cmd += bin_args or []
+    robot = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        bridge_cmd = _rt() + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm", "--shm-prefix", prefix,
+                              "--duration", str(duration), "--record", str(rec)] + bridge_args
+        bridge = subprocess.Popen(bridge_cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        if signal_at is not None:
+            time.sleep(signal_at)
+            robot.send_signal(sig)
+        b_out, b_err = bridge.communicate(timeout=duration + 60)
+        r_out, r_err = robot.communicate(timeout=30)
+    finally:
+        for p in (robot,):
+            if p.poll() is None:
+                p.kill()
+    assert bridge.returncode == 0, b_err
+    assert robot.returncode == 0, r_err
+    b = json.loads(b_out.strip().splitlines()[-1])
+    r = json.loads(r_out.strip().splitlines()[-1])
+    return b, r, logs.read(log), dict(np.load(rec))
+
+
+def _events(log) -> list[tuple[float, str, str]]:
+    s = log["/robot/safety"]
+    return list(zip(s["t"].tolist(), list(s["event"]), list(s["reason"])))
+
+
+def _opposes(tick, mask) -> bool:
+    """Every torque of the selected records opposes (or is zero against) its joint velocity."""
+    tau, vel = tick["torque"][mask], tick["motor_velocity"][mask]
+    return bool(mask.any() and np.all(tau * vel <= 1e-9) and np.any(np.abs(tau) > 0))
+
+
+def test_end_to_end_10s_at_1mps(binary, tmp_path):
+    b, r, log, rec = run_pair(binary, tmp_path, [], duration=10.0)
+    print(json.dumps({"bridge": b, "binary": r}))
+    assert not b["fell"], b
+    assert b["mean_speed"] > 0.6, b
+    lat = r["latency_us"]
+    assert lat["n"] > 0.9 * 20000
+    assert lat["deadline_misses"] <= MISS_BOUND * lat["n"], lat
+    assert r["bad"] == 0 and r["final_reason"] == "shutdown", r
+    assert r["log"]["dropped"] == 0
+    assert len(log["/controller/tick"]["t"]) > 9000
+    timing = log["/robot/timing"]
+    assert bool(timing["final"][-1])
+
+
+def test_watchdog_damps_then_resumes(binary, tmp_path):
+    # 30 ms without robot-out: > the 5 ms watchdog, < the 50 ms restart gap.
+    b, r, log, _ = run_pair(binary, tmp_path, ["--drop-at", "1.0", "--drop-for", "0.03"], duration=2.0)
+    tick = log["/robot/tick"]
+    wd = np.array([x == "watchdog" for x in tick["reason"]])
+    assert r["watchdog"] > 0 and wd.sum() >= 10, r
+    assert _opposes(tick, wd)
+    ev = _events(log)
+    i = next(k for k, e in enumerate(ev) if e[1] == "watchdog")
+    assert any(e[1] == "running" for e in ev[i + 1:]), ev  # not latched: a short silence resumes
+
+
+def test_long_silence_latches_until_rearm(binary, tmp_path):
+    b, r, log, _ = run_pair(binary, tmp_path, ["--drop-at", "1.0", "--drop-for", "0.2", "--rearm-at", "1.8"], duration=2.2)
+    ev = _events(log)
+    restart = next(e for e in ev if e[2] == "peer_restart")
+    assert 1.0 <= restart[0] <= 1.3, ev
+    running_after = [e[0] for e in ev if e[1] == "running" and e[0] > restart[0]]
+    assert running_after and min(running_after) >= 1.8, ev  # only the SA edge re-arms
+
+
+def test_repeated_sequence_falls_back_then_runs(binary, tmp_path):
+    b, r, log, _ = run_pair(binary, tmp_path, ["--repeat-at", "1.0", "--repeat-for", "0.004"], duration=1.6)
+    assert r["seq_bad"] >= 4, r
+    ev = _events(log)
+    fb = next(e for e in ev if e[1] == "fallback")
+    assert any(e[1] == "running" and e[0] > fb[0] for e in ev), ev
+    assert not any(e[1] == "damping" and e[2] == "bad_data" for e in ev), ev
+
+
+def test_nan_falls_back_then_damps(binary, tmp_path):
+    b, r, log, _ = run_pair(binary, tmp_path, ["--nan-at", "1.0", "--nan-for", "0.05"], duration=1.6)
+    assert r["invalid"] >= 50 and r["last_invalid"].startswith("pelvis.vectorNav"), r
+    ev = _events(log)
+    names = [(e[1], e[2]) for e in ev]
+    i = names.index(("fallback", ""))
+    assert ("damping", "bad_data") in names[i:], ev
+    tick = log["/robot/tick"]
+    damp = np.array([x == "bad_data" for x in tick["reason"]])
+    assert _opposes(tick, damp)
+    j = names.index(("damping", "bad_data"))
+    assert ("running", "") not in names[j:], ev  # latched
+
+
+def test_kill_switch_damps_and_rearms(binary, tmp_path):
+    b, r, log, rec = run_pair(binary, tmp_path, ["--kill-at", "1.0", "--kill-for", "0.3"], duration=1.8)
+    ev = _events(log)
+    kill = next(e for e in ev if e[2] == "kill_switch")
+    assert 0.99 <= kill[0] <= 1.01, ev
+    tick = log["/robot/tick"]
+    killed = np.array([x == "kill_switch" for x in tick["reason"]])
+    assert _opposes(tick, killed)
+    assert any(e[1] == "running" and e[0] >= 1.3 for e in ev), ev
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_damps_zeroes_and_flushes(binary, tmp_path, sig):
+    b, r, log, rec = run_pair(binary, tmp_path, [], duration=2.5, signal_at=1.5, sig=sig)
+    assert r["ended_by"] == "signal", r
+    names = [e[1] for e in _events(log)]
+    assert names.index("shutdown_damping") < names.index("shutdown_zero"), names
+    tick = log["/robot/tick"]
+    shut = np.array([x == "shutdown" for x in tick["reason"]])
+    assert _opposes(tick, shut)
+    assert bool(log["/robot/timing"]["final"][-1])  # the final histogram reached the file
+    # The bridge applied zero torque at the end (after the binary's zero packets).
+    assert np.allclose(rec["u"][-10:], 0.0)
