@@ -14,7 +14,7 @@ nothing), ``--nan-at/--nan-for`` (NaN gyro: invalid packets), ``--repeat-at/--re
 
 Prints one JSON line at exit: fell, time_to_fall, mean_speed (after 2 s), packets, commands
 received, overruns (steps more than 1 ms late). ``--record FILE.npz`` keeps the time series
-(t, pelvis position, applied torques, motor velocities).
+(t, pelvis position, applied torques, motor velocities, true heel-spring angles).
 """
 
 from __future__ import annotations
@@ -102,7 +102,7 @@ def main(args: argparse.Namespace) -> int:
     u[:] = first
 
     n_steps = int(round(args.duration / SIM_DT))
-    rec = {k: [] for k in ("t", "pelvis", "u", "motor_velocity")} if args.record else None
+    rec = {k: [] for k in ("t", "pelvis", "u", "motor_velocity", "heel")} if args.record else None
     fell_at = None
     overruns = 0
     received = 1
@@ -149,6 +149,7 @@ def main(args: argparse.Namespace) -> int:
             rec["pelvis"].append(d.xpos[jm.base_body].copy())
             rec["u"].append(applied.copy())
             rec["motor_velocity"].append(v[6:][[0, 1, 2, 3, 7, 8, 9, 10, 11, 15]].copy())
+            rec["heel"].append(q[[13, 21]].copy())  # true heel springs (not sent), for checks
         # Real time: sleep until this step's wall-clock slot ends.
         due = wall0 + (k + 1) * SIM_DT
         lag = time.perf_counter() - due
