@@ -44,7 +44,8 @@ fn build(args: &Args) -> Result<Robot, String> {
             if let Some(dir) = path.parent() {
                 std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
             }
-            let mut b = MultiLogger::builder(path, LoggerSettings { capacity: 8192, ..LoggerSettings::default() }).map_err(|e| e.to_string())?;
+            let mut b =
+                MultiLogger::builder(path, LoggerSettings { capacity: 8192, ..LoggerSettings::default() }).map_err(|e| e.to_string())?;
             let tick = b.channel().map_err(|e| e.to_string())?;
             let robot = b.channel().map_err(|e| e.to_string())?;
             let safety = b.channel_with_capacity(1024).map_err(|e| e.to_string())?;
@@ -71,10 +72,35 @@ fn summary(robot: &Robot, stats: &LoopStats, link: cassie_io::LinkStats, log: Op
 \"packets\":{},\"bad\":{},\"invalid\":{},\"seq_bad\":{},\"estimator_bad\":{},\"controller_ticks\":{},\"qp_fallback\":{},\"clamped\":{},\
 \"watchdog\":{},\"damping_packets\":{},\"transport_errors\":{},\"link\":{{\"received\":{},\"lost\":{},\"superseded\":{},\"invalid\":{},\"repeated\":{},\"stale\":{}}},\
 \"last_invalid\":\"{}\",\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{}}}",
-        stats.ended_by, s.n, s.median_us, s.p99_us, s.p999_us, s.max_us, s.deadline_us, s.deadline_misses,
-        c.packets, c.bad, c.invalid, c.seq_bad, c.estimator_bad, c.controller_ticks, c.qp_fallback, c.clamped,
-        c.watchdog, c.damping_packets, stats.transport_errors, link.received, link.lost, link.superseded, link.invalid, link.repeated, link.stale,
-        robot.last_invalid, robot.supervisor.damping().map_or("", |r| r.as_str()), robot.time(), log
+        stats.ended_by,
+        s.n,
+        s.median_us,
+        s.p99_us,
+        s.p999_us,
+        s.max_us,
+        s.deadline_us,
+        s.deadline_misses,
+        c.packets,
+        c.bad,
+        c.invalid,
+        c.seq_bad,
+        c.estimator_bad,
+        c.controller_ticks,
+        c.qp_fallback,
+        c.clamped,
+        c.watchdog,
+        c.damping_packets,
+        stats.transport_errors,
+        link.received,
+        link.lost,
+        link.superseded,
+        link.invalid,
+        link.repeated,
+        link.stale,
+        robot.last_invalid,
+        robot.supervisor.damping().map_or("", |r| r.as_str()),
+        robot.time(),
+        log
     )
 }
 

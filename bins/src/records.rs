@@ -2,7 +2,7 @@
 //! robot-out packet (`/robot/tick`), one per safety transition (`/robot/safety`), the latency
 //! summary once a second and the whole histogram at exit (`/robot/timing`).
 
-use crate::timing::{BINS, BIN_NS, Histogram, Summary};
+use crate::timing::{BIN_NS, BINS, Histogram, Summary};
 use mcap_log::{JsonObject, LogRecord};
 
 /// One robot-out packet and what was sent for it.

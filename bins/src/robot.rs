@@ -30,6 +30,8 @@ pub enum CommandSource {
 }
 
 /// A received packet, good or not.
+// Passed by value once per packet on the stack; boxing the large variant would allocate.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug)]
 pub enum Incoming {
     /// Valid payload (its sequence status may still be bad).
@@ -292,8 +294,11 @@ impl Robot {
         // A bad packet says nothing about the radio: keep the last verdict by not tripping on it.
         let mode = self.supervisor.on_packet(&facts);
         // Controller at 1 kHz on good data (also while damping, so it stays warm).
-        if good && self.t - self.t_ctrl >= CONTROL_DT - 1e-9 {
-            if let Some(e) = self.est {
+        if good
+            && self.t - self.t_ctrl >= CONTROL_DT - 1e-9
+            && let Some(e) = self.est
+        {
+            {
                 let cmd = fsm::Command { vx: self.command[0], vy: self.command[1], yaw_rate: self.command[2] };
                 let (mut tau, info) = self.controller.step(self.t, &e.q, &e.v, cmd, Some(e.contacts));
                 self.counters.clamped += u64::from(clamp_torques(&mut tau));
@@ -363,7 +368,7 @@ impl Robot {
         self.last_record.latency_us = ns as f64 / 1000.0;
         if let Some(l) = &self.logs {
             l.robot.log(self.log_ns(), &self.last_record);
-            if self.histogram.n % 2000 == 0 {
+            if self.histogram.n.is_multiple_of(2000) {
                 l.timing.log(self.log_ns(), &Timing::from_histogram(&self.histogram, false));
             }
         }
@@ -374,10 +379,19 @@ impl Robot {
     pub fn on_silence(&mut self, now: Instant, reason: DampReason) -> CassieUserIn {
         let age = self.since_fresh(now).unwrap_or(f64::INFINITY);
         let s = self.cfg.safety;
-        let tau = if age <= s.stale_damping_s { damping_torques(&self.motor_velocity, s.damping_gain, s.damping_cap) } else { [0.0; NUM_MOTORS] };
+        let tau =
+            if age <= s.stale_damping_s { damping_torques(&self.motor_velocity, s.damping_gain, s.damping_cap) } else { [0.0; NUM_MOTORS] };
         self.counters.damping_packets += 1;
         if let Some(l) = &self.logs {
-            let rec = RobotTick { t: self.t, mode: Mode::Damping as u8, reason: reason.as_str(), seq: "silence", torque: tau, motor_velocity: self.motor_velocity, ..RobotTick::EMPTY };
+            let rec = RobotTick {
+                t: self.t,
+                mode: Mode::Damping as u8,
+                reason: reason.as_str(),
+                seq: "silence",
+                torque: tau,
+                motor_velocity: self.motor_velocity,
+                ..RobotTick::EMPTY
+            };
             l.robot.log(self.log_ns(), &rec);
         }
         let now_ev = (Mode::Damping, Some(reason));

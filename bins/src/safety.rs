@@ -161,7 +161,14 @@ pub struct PacketFacts {
 impl Supervisor {
     /// Starts disarmed.
     pub fn new(settings: SafetySettings) -> Self {
-        Self { settings, damping: Some(DampReason::NotArmed), sa_was_off: false, connected_once: false, bad_run: 0, last_good: [0.0; NUM_MOTORS] }
+        Self {
+            settings,
+            damping: Some(DampReason::NotArmed),
+            sa_was_off: false,
+            connected_once: false,
+            bad_run: 0,
+            last_good: [0.0; NUM_MOTORS],
+        }
     }
 
     /// The current damping reason, if damping.

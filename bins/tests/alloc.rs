@@ -2,6 +2,7 @@
 //! controller, supervisor, clamp, publish, log), besides the one allocation per QP solve inside
 //! Clarabel's timers (pinned by the controller's tests): counted with the workspace's counting
 //! allocator, armed on this thread only, over 1000 packets through the mock transport.
+#![allow(clippy::expect_used, clippy::unwrap_used)]
 
 use alloc_counter::CountingAllocator;
 use cassie_io::model::JointState;
@@ -73,7 +74,10 @@ fn steady_state_loop_allocates_only_in_clarabel() {
     let ticks = robot.counters.controller_ticks - ticks0;
     assert_eq!(robot.counters.packets, 3000);
     assert!(ticks >= 490, "controller ticks {ticks}");
-    assert!(odd.is_empty() && n <= ticks as usize, "{n} allocations over 1000 packets and {ticks} controller ticks (allowed: one per QP solve)");
+    assert!(
+        odd.is_empty() && n <= ticks as usize,
+        "{n} allocations over 1000 packets and {ticks} controller ticks (allowed: one per QP solve)"
+    );
     assert!(robot.supervisor.damping().is_none(), "{:?}", robot.supervisor.damping());
     drop(robot);
     std::fs::remove_file(&path).ok();

@@ -1,4 +1,5 @@
 //! The supervisor's rules: latched damping, re-arm only on SA's rising edge, trips, clamps.
+#![allow(clippy::expect_used, clippy::unwrap_used)]
 
 use cassie_robot::safety::{DampReason, Mode, PacketFacts, SafetySettings, Supervisor, clamp_torques, damping_torques};
 
