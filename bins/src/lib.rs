@@ -1,4 +1,5 @@
-//! The robot binary's library: everything `cassie-control` runs, testable without a process.
+#![doc = include_str!("../README.md")]
+//! The library: everything `cassie-control` runs, testable without a process.
 //!
 //! * [`robot::Robot`]: one robot-out packet → heel solve ([`heel`]) → estimator (2 kHz) →
 //!   controller (1 kHz, every second packet) → supervisor ([`safety`]) → clamp → user-in.
