@@ -179,3 +179,47 @@ def test_signal_damps_zeroes_and_flushes(binary, tmp_path, sig):
     assert bool(log["/robot/timing"]["final"][-1])  # the final histogram reached the file
     # The bridge applied zero torque at the end (after the binary's zero packets).
     assert np.allclose(rec["u"][-10:], 0.0)
+
+
+def _bridge(prefix: str, args: list[str], duration: float) -> dict:
+    cmd = _rt() + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm", "--shm-prefix", prefix,
+                   "--duration", str(duration)] + args
+    p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=duration + 60)
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def test_radio_sticks_command_the_speed(binary, tmp_path):
+    # No --speed on the binary: the command comes from the radio (channel 0 × 1.5 m/s).
+    prefix = f"test_{uuid.uuid4().hex[:12]}"
+    log = tmp_path / "robot.mcap"
+    robot = subprocess.Popen(_rt() + [str(binary), "--shm-prefix", prefix, "--arm-on-connect", "--position-margin", "0.4",
+                                      "--log", str(log), "--duration", "3.5"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    b = _bridge(prefix, ["--speed", "0.75"], 2.0)
+    robot.communicate(timeout=30)
+    assert robot.returncode == 0
+    tick = logs.read(log)["/robot/tick"]
+    packets = np.array([s_ != "silence" for s_ in tick["seq"]])
+    cmd = tick["command"][packets]
+    assert len(cmd) > 3000
+    assert np.allclose(cmd[:3000, 0], 0.75, atol=1e-6), cmd[:3000:500]
+    assert not b["fell"], b
+
+
+def test_bridge_restart_needs_rearm(binary, tmp_path):
+    prefix = f"test_{uuid.uuid4().hex[:12]}"
+    log = tmp_path / "robot.mcap"
+    robot = subprocess.Popen(_rt() + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect",
+                                      "--position-margin", "0.4", "--log", str(log), "--duration", "6"],
+                             cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    _bridge(prefix, [], 1.0)          # the first bridge stops (the robot stops talking)...
+    time.sleep(0.3)
+    _bridge(prefix, ["--rearm-at", "1.0"], 1.5)   # ...a new one starts; SA's edge at 1.0 s of its time
+    out, _ = robot.communicate(timeout=30)
+    assert robot.returncode == 0
+    ev = _events(logs.read(log))
+    restart = [e for e in ev if e[2] == "peer_restart"]
+    assert restart, ev
+    # Between the restart and the re-arm the binary damps (about 1 s of the new bridge's time).
+    running = [e[0] for e in ev if e[1] == "running" and e[0] > restart[0][0]]
+    assert running and min(running) - restart[0][0] >= 0.9, ev
