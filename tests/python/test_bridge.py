@@ -223,3 +223,24 @@ def test_bridge_restart_needs_rearm(binary, tmp_path):
     # Between the restart and the re-arm the binary damps (about 1 s of the new bridge's time).
     running = [e[0] for e in ev if e[1] == "running" and e[0] > restart[0][0]]
     assert running and min(running) - restart[0][0] >= 0.9, ev
+
+
+def test_binary_restart_bridge_survives_and_new_binary_waits_for_arming(binary, tmp_path):
+    prefix = f"test_{uuid.uuid4().hex[:12]}"
+    base = _rt() + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--position-margin", "0.4"]
+    first = subprocess.Popen(base + ["--arm-on-connect", "--duration", "2.0"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    bridge = subprocess.Popen(_rt() + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm",
+                                       "--shm-prefix", prefix, "--duration", "3.5"],
+                              cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out1, _ = first.communicate(timeout=30)
+    # The second binary is started without --arm-on-connect: it must damp until SA's edge.
+    second = subprocess.Popen(base + ["--duration", "1.0"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    out2, _ = second.communicate(timeout=30)
+    b_out, b_err = bridge.communicate(timeout=60)
+    assert first.returncode == 0 and second.returncode == 0 and bridge.returncode == 0, b_err
+    r2 = json.loads(out2.strip().splitlines()[-1])
+    b = json.loads(b_out.strip().splitlines()[-1])
+    assert b["sim_time"] >= 3.4, b  # the bridge ran through
+    assert r2["packets"] > 500, r2
+    assert r2["final_reason"] in ("not_armed", "shutdown") and r2["controller_ticks"] > 0, r2
+    assert r2["damping_packets"] >= r2["packets"], r2  # never ran the controller's torques
