@@ -246,11 +246,15 @@ impl Robot {
         let mut est_status = "none";
         let mut motors_enabled = false;
         let mut calibrated = true;
+        let mut critical_code = false;
+        let mut drive_fault = false;
         let mut max_rate = 0.0f64;
         if let (Some(o), true) = (out.as_ref(), good) {
             let radio = &o.pelvis.radio;
             motors_enabled = radio.channel[8] == 1.0 && radio.radio_receiver_signal_good && radio.receiver_medulla_signal_good;
             calibrated = o.is_calibrated;
+            critical_code = o.messages.iter().any(|&c| (600..700).contains(&c));
+            drive_fault = o.motors().iter().any(|d| d.status_word & (1 << 3) != 0);
             let mut js = o.joint_state();
             let heel = self.heel.solve(self.controller.cassie(), &js.position, &js.velocity);
             let hj = self.heel.joint_indices();
@@ -290,7 +294,16 @@ impl Robot {
         if !good {
             self.counters.bad += 1;
         }
-        let facts = PacketFacts { motors_enabled: motors_enabled || !good, calibrated, max_joint_rate: max_rate, good, gap_s, seq_lost };
+        let facts = PacketFacts {
+            motors_enabled: motors_enabled || !good,
+            calibrated,
+            critical_code,
+            drive_fault,
+            max_joint_rate: max_rate,
+            good,
+            gap_s,
+            seq_lost,
+        };
         // A bad packet says nothing about the radio: keep the last verdict by not tripping on it.
         let mode = self.supervisor.on_packet(&facts);
         // Controller at 1 kHz on good data (also while damping, so it stays warm).

@@ -30,6 +30,8 @@ pub enum DampReason {
     Shutdown = 7,
     /// The robot reports it is not calibrated.
     NotCalibrated = 8,
+    /// A drive reports a fault (CiA-402 status word bit 3).
+    DriveFault = 9,
 }
 
 impl DampReason {
@@ -44,6 +46,7 @@ impl DampReason {
             Self::BadData => "bad_data",
             Self::Shutdown => "shutdown",
             Self::NotCalibrated => "not_calibrated",
+            Self::DriveFault => "drive_fault",
         }
     }
 }
@@ -148,6 +151,11 @@ pub struct PacketFacts {
     pub motors_enabled: bool,
     /// `isCalibrated`.
     pub calibrated: bool,
+    /// A 600-series (critical) diagnostic code is active: arming is refused (not a trip: 630/635
+    /// are raised by Agility's own limiter while running).
+    pub critical_code: bool,
+    /// A drive's status word has the fault bit (3) set.
+    pub drive_fault: bool,
     /// The largest |q̇| over the measured joints (rad/s).
     pub max_joint_rate: f64,
     /// The packet (and everything derived from it) is good.
@@ -197,7 +205,14 @@ impl Supervisor {
         }
         let first = !self.connected_once;
         self.connected_once = true;
-        if self.damping.is_some() && f.motors_enabled && f.calibrated && f.good && (self.sa_was_off || (first && s.arm_on_connect)) {
+        if self.damping.is_some()
+            && f.motors_enabled
+            && f.calibrated
+            && !f.critical_code
+            && !f.drive_fault
+            && f.good
+            && (self.sa_was_off || (first && s.arm_on_connect))
+        {
             self.damping = None;
             self.bad_run = 0;
             self.sa_was_off = false;
@@ -208,6 +223,9 @@ impl Supervisor {
         }
         if !f.calibrated {
             self.trip(DampReason::NotCalibrated);
+        }
+        if f.drive_fault {
+            self.trip(DampReason::DriveFault);
         }
         if f.max_joint_rate.is_finite() && f.max_joint_rate > s.velocity_trip {
             self.trip(DampReason::VelocityTrip);

@@ -4,7 +4,16 @@
 use cassie_robot::safety::{DampReason, Mode, PacketFacts, SafetySettings, Supervisor, clamp_torques, damping_torques};
 
 fn facts(enabled: bool) -> PacketFacts {
-    PacketFacts { motors_enabled: enabled, calibrated: true, max_joint_rate: 1.0, good: true, gap_s: 0.0005, seq_lost: 0 }
+    PacketFacts {
+        motors_enabled: enabled,
+        calibrated: true,
+        critical_code: false,
+        drive_fault: false,
+        max_joint_rate: 1.0,
+        good: true,
+        gap_s: 0.0005,
+        seq_lost: 0,
+    }
 }
 
 #[test]
@@ -59,4 +68,17 @@ fn clamps_and_damping_stay_within_limits() {
     assert_eq!(t, [140.63, -140.63, 0.0, 0.0, 45.14, 140.63, -140.63, 1.0, 216.0, -45.14]);
     let d = damping_torques(&[100.0, -100.0, 1.0, -1.0, 30.0, f64::NAN, 0.0, 2.0, -2.0, 0.5], 5.0, 100.0);
     assert_eq!(d, [-100.0, 100.0, -5.0, 5.0, -45.14, 0.0, 0.0, -10.0, 10.0, -2.5]);
+}
+
+#[test]
+fn critical_codes_block_arming_and_drive_faults_trip() {
+    let mut s = Supervisor::new(SafetySettings::default());
+    s.on_packet(&facts(false));
+    let critical = PacketFacts { critical_code: true, ..facts(true) };
+    assert_eq!(s.on_packet(&critical), Mode::Damping, "no arming with a 600-series code");
+    s.on_packet(&facts(false));
+    assert_eq!(s.on_packet(&facts(true)), Mode::Running);
+    let fault = PacketFacts { drive_fault: true, ..facts(true) };
+    assert_eq!(s.on_packet(&fault), Mode::Damping);
+    assert_eq!(s.damping(), Some(DampReason::DriveFault));
 }
