@@ -96,7 +96,9 @@ def _opposes(tick, mask) -> bool:
 
 
 def test_end_to_end_10s_at_1mps(binary, tmp_path):
-    b, r, log, rec = run_pair(binary, tmp_path, [], duration=10.0)
+    # A stall of the simulator process itself (seen once in ~5 runs: 146 ms, with the machine
+    # shared) would otherwise latch the restart rule (tested on its own below): allow 0.5 s.
+    b, r, log, rec = run_pair(binary, tmp_path, [], ["--restart-gap-ms", "500"], duration=10.0)
     print(json.dumps({"bridge": b, "binary": r}))
     assert not b["fell"], b
     assert b["mean_speed"] > 0.6, b

@@ -20,6 +20,7 @@ received, overruns (steps more than 1 ms late). ``--record FILE.npz`` keeps the 
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import signal
@@ -105,11 +106,13 @@ def main(args: argparse.Namespace) -> int:
     rec = {k: [] for k in ("t", "pelvis", "u", "motor_velocity", "heel")} if args.record else None
     fell_at = None
     overruns = 0
+    max_lag = 0.0
     received = 1
     sent = 0
     xs = []
     wall0 = time.perf_counter()
     k = 0
+    gc.disable()  # no collector pauses inside the real-time loop (it makes little cyclic garbage)
     for k in range(n_steps):
         if stop["now"]:
             break
@@ -157,9 +160,11 @@ def main(args: argparse.Namespace) -> int:
             time.sleep(-lag)
         elif lag > 0.001:
             overruns += 1
+            max_lag = max(max_lag, lag)
             if lag > 0.05:  # far behind (descheduled): resynchronise rather than run fast
                 wall0 += lag
     wall = time.perf_counter() - wall0
+    gc.enable()
     sim_time = (k + 1) * SIM_DT
     if rec is not None:
         args.record.parent.mkdir(parents=True, exist_ok=True)
@@ -173,6 +178,7 @@ def main(args: argparse.Namespace) -> int:
         "packets": sent,
         "commands": received,
         "overruns": overruns,
+        "max_lag": max_lag,
         "link": link.stats(),
     }
     print(json.dumps(out), flush=True)
