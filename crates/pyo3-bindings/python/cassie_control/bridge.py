@@ -13,7 +13,8 @@ nothing), ``--nan-at/--nan-for`` (NaN gyro: invalid packets), ``--repeat-at/--re
 ``--rearm-at`` (SA 0 for 20 ms then 1), ``--stop-at`` (the bridge exits: peer stop).
 
 Prints one JSON line at exit: fell, time_to_fall, mean_speed (after 2 s), packets, commands
-received, overruns (steps more than 1 ms late). ``--record FILE.npz`` keeps the time series
+received, overruns (steps more than 1 ms late; the clock then resynchronises, so the
+simulation falls behind the wall clock by the stalls instead of bursting), max_lag (longest). ``--record FILE.npz`` keeps the time series
 (t, pelvis position, applied torques, motor velocities, true heel-spring angles).
 """
 
@@ -107,10 +108,11 @@ def main(args: argparse.Namespace) -> int:
     fell_at = None
     overruns = 0
     max_lag = 0.0
+    max_lag_at = None
     received = 1
     sent = 0
     xs = []
-    wall0 = time.perf_counter()
+    wall0 = wall_start = time.perf_counter()
     k = 0
     gc.disable()  # no collector pauses inside the real-time loop (it makes little cyclic garbage)
     for k in range(n_steps):
@@ -159,11 +161,13 @@ def main(args: argparse.Namespace) -> int:
         if lag < 0:
             time.sleep(-lag)
         elif lag > 0.001:
+            # Behind (descheduled): resynchronise rather than run fast. A burst of packets is
+            # nothing a robot does, and the controller (newest-only) would see it as lost packets.
             overruns += 1
-            max_lag = max(max_lag, lag)
-            if lag > 0.05:  # far behind (descheduled): resynchronise rather than run fast
-                wall0 += lag
-    wall = time.perf_counter() - wall0
+            if lag > max_lag:
+                max_lag, max_lag_at = lag, t
+            wall0 += lag
+    wall = time.perf_counter() - wall_start
     gc.enable()
     sim_time = (k + 1) * SIM_DT
     if rec is not None:
@@ -179,6 +183,7 @@ def main(args: argparse.Namespace) -> int:
         "commands": received,
         "overruns": overruns,
         "max_lag": max_lag,
+        "max_lag_at": max_lag_at,
         "link": link.stats(),
     }
     print(json.dumps(out), flush=True)
