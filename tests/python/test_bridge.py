@@ -1,8 +1,8 @@
 """The robot binary (``bins/``, ``cassie-control``) against the MuJoCo bridge
 (``python -m cassie_control bridge``), two processes over iceoryx2 shared memory, exactly as the
 binary faces Cassie. Each test uses its own service prefix. Both processes get real-time priority
-(``chrt -f 40``) when the machine allows it: on two shared cores, without it the scheduler
-deschedules either for whole 4-10 ms slices.
+(``chrt -f 40``) when the machine allows it, each on its own core (``taskset``): on two shared
+cores, without it the scheduler deschedules either for whole 4-10 ms slices.
 
 * end to end: 10 s at 1.0 m/s, no fall, deadline misses (tick latency > 400 µs) below 1 % of
   the packets;
@@ -43,11 +43,15 @@ def binary() -> Path:
     return BINARY
 
 
-def _rt() -> list[str]:
-    chrt = shutil.which("chrt")
+def _rt(cpu: int | None = None) -> list[str]:
+    """Real-time priority (SCHED_FIFO 40) if allowed, on one CPU if given: the binary on CPU 0, the
+    bridge on CPU 1 (two FIFO processes sharing a core exceed the kernel's RT budget,
+    sched_rt_runtime_us = 95 %, and get throttled for ~100 ms)."""
+    chrt, taskset = shutil.which("chrt"), shutil.which("taskset")
+    prefix = [taskset, "-c", str(cpu)] if taskset and cpu is not None and (os.cpu_count() or 1) > cpu else []
     if chrt and subprocess.run([chrt, "-f", "40", "true"], capture_output=True).returncode == 0:
-        return [chrt, "-f", "40"]
-    return []
+        return prefix + [chrt, "-f", "40"]
+    return prefix
 
 
 def run_pair(binary: Path, tmp: Path, bridge_args: list[str], bin_args: list[str] | None = None, duration: float = 3.0,
@@ -58,14 +62,14 @@ def run_pair(binary: Path, tmp: Path, bridge_args: list[str], bin_args: list[str
     prefix = f"test_{uuid.uuid4().hex[:12]}"
     log = tmp / "robot.mcap"
     rec = tmp / "bridge.npz"
-    cmd = _rt() + [str(binary), "--transport", "shm", "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect",
+    cmd = _rt(0) + [str(binary), "--transport", "shm", "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect",
                    "--position-margin", "0.4", "--log", str(log)]
     if signal_at is None:
         cmd += ["--duration", str(duration + 2.0)]
     cmd += bin_args or []
     robot = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        bridge_cmd = _rt() + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm", "--shm-prefix", prefix,
+        bridge_cmd = _rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm", "--shm-prefix", prefix,
                               "--duration", str(duration), "--record", str(rec)] + bridge_args
         bridge = subprocess.Popen(bridge_cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         if signal_at is not None:
@@ -184,7 +188,7 @@ def test_signal_damps_zeroes_and_flushes(binary, tmp_path, sig):
 
 
 def _bridge(prefix: str, args: list[str], duration: float) -> dict:
-    cmd = _rt() + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm", "--shm-prefix", prefix,
+    cmd = _rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm", "--shm-prefix", prefix,
                    "--duration", str(duration)] + args
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=duration + 60)
     assert p.returncode == 0, p.stderr
@@ -195,7 +199,7 @@ def test_radio_sticks_command_the_speed(binary, tmp_path):
     # No --speed on the binary: the command comes from the radio (channel 0 × 1.5 m/s).
     prefix = f"test_{uuid.uuid4().hex[:12]}"
     log = tmp_path / "robot.mcap"
-    robot = subprocess.Popen(_rt() + [str(binary), "--shm-prefix", prefix, "--arm-on-connect", "--position-margin", "0.4",
+    robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--arm-on-connect", "--position-margin", "0.4",
                                       "--log", str(log), "--duration", "3.5"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
     b = _bridge(prefix, ["--speed", "0.75"], 2.0)
     robot.communicate(timeout=30)
@@ -211,7 +215,7 @@ def test_radio_sticks_command_the_speed(binary, tmp_path):
 def test_bridge_restart_needs_rearm(binary, tmp_path):
     prefix = f"test_{uuid.uuid4().hex[:12]}"
     log = tmp_path / "robot.mcap"
-    robot = subprocess.Popen(_rt() + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect",
+    robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect",
                                       "--position-margin", "0.4", "--log", str(log), "--duration", "6"],
                              cwd=ROOT, stdout=subprocess.PIPE, text=True)
     _bridge(prefix, [], 1.0)          # the first bridge stops (the robot stops talking)...
@@ -229,9 +233,9 @@ def test_bridge_restart_needs_rearm(binary, tmp_path):
 
 def test_binary_restart_bridge_survives_and_new_binary_waits_for_arming(binary, tmp_path):
     prefix = f"test_{uuid.uuid4().hex[:12]}"
-    base = _rt() + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--position-margin", "0.4"]
+    base = _rt(0) + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--position-margin", "0.4"]
     first = subprocess.Popen(base + ["--arm-on-connect", "--duration", "2.0"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
-    bridge = subprocess.Popen(_rt() + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm",
+    bridge = subprocess.Popen(_rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm",
                                        "--shm-prefix", prefix, "--duration", "3.5"],
                               cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     out1, _ = first.communicate(timeout=30)
