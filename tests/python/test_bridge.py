@@ -8,7 +8,8 @@ cores, without it the scheduler deschedules either for whole 4-10 ms slices.
   the packets;
 * faults (short runs): watchdog → damping then resume, long silence → latched until re-armed,
   repeated sequence numbers → fallback then running, NaN → fallback then damping, kill switch →
-  damping then re-arm on SA's rising edge, SIGINT/SIGTERM → damping, zero torque, readable log.
+  damping then re-arm on SA's rising edge, SIGINT/SIGTERM → damping, zero torque, readable log;
+* radio-stick commands, restart of either process, and a short run over UDP on loopback.
 """
 
 from __future__ import annotations
@@ -250,3 +251,24 @@ def test_binary_restart_bridge_survives_and_new_binary_waits_for_arming(binary, 
     assert r2["packets"] > 500, r2
     assert r2["final_reason"] in ("not_armed", "shutdown") and r2["controller_ticks"] > 0, r2
     assert r2["damping_packets"] >= r2["packets"], r2  # never ran the controller's torques
+
+
+def _free_udp_port() -> int:
+    import socket
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_udp_loopback_end_to_end_short(binary, tmp_path):
+    robot_addr, ctrl_addr = f"127.0.0.1:{_free_udp_port()}", f"127.0.0.1:{_free_udp_port()}"
+    robot = subprocess.Popen(_rt(0) + [str(binary), "--transport", "udp", "--udp-local", ctrl_addr, "--udp-robot", robot_addr,
+                                       "--speed", "1.0", "--arm-on-connect", "--position-margin", "0.4", "--duration", "4"],
+                             cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    # _bridge starts with "--transport shm"; the later "--transport udp" wins (argparse).
+    b = _bridge("unused", ["--transport", "udp", "--udp-local", robot_addr, "--udp-peer", ctrl_addr], 2.5)
+    out, _ = robot.communicate(timeout=30)
+    assert robot.returncode == 0
+    r = json.loads(out.strip().splitlines()[-1])
+    assert not b["fell"], b
+    assert r["packets"] > 4000 and r["bad"] == 0 and r["link"]["invalid"] == 0, r
