@@ -175,13 +175,7 @@ impl LegOut {
     }
     /// Mutable form of [`LegOut::drives`].
     pub fn drives_mut(&mut self) -> [&mut ElmoOut; 5] {
-        [
-            &mut self.hip_roll_drive,
-            &mut self.hip_yaw_drive,
-            &mut self.hip_pitch_drive,
-            &mut self.knee_drive,
-            &mut self.foot_drive,
-        ]
+        [&mut self.hip_roll_drive, &mut self.hip_yaw_drive, &mut self.hip_pitch_drive, &mut self.knee_drive, &mut self.foot_drive]
     }
     /// The three joint encoders in Agility's order: shin, tarsus, foot.
     pub fn joints(&self) -> [&JointOut; 3] {

@@ -186,13 +186,7 @@ fn get_pelvis(r: &mut Reader) -> PelvisOut {
     target_pc.task_execution_time = r.f();
     target_pc.overload_counter = r.u32();
     target_pc.cpu_temperature = r.f();
-    let battery = BatteryOut {
-        data_good: r.b(),
-        state_of_charge: r.f(),
-        voltage: r.fs(),
-        current: r.f(),
-        temperature: r.fs(),
-    };
+    let battery = BatteryOut { data_good: r.b(), state_of_charge: r.f(), voltage: r.fs(), current: r.f(), temperature: r.fs() };
     let radio = RadioOut { radio_receiver_signal_good: r.b(), receiver_medulla_signal_good: r.b(), channel: r.fs() };
     let vector_nav = VectorNavOut {
         data_good: r.b(),
@@ -258,9 +252,8 @@ impl CassieOut {
 
     /// Decodes a packet, checking its length and values against `limits`.
     pub fn decode_with(bytes: &[u8], limits: &OutLimits) -> Result<Self, DecodeError> {
-        let arr: &[u8; CASSIE_OUT_PACKED_LEN] = bytes
-            .try_into()
-            .map_err(|_| DecodeError::WrongLength { expected: CASSIE_OUT_PACKED_LEN, got: bytes.len() })?;
+        let arr: &[u8; CASSIE_OUT_PACKED_LEN] =
+            bytes.try_into().map_err(|_| DecodeError::WrongLength { expected: CASSIE_OUT_PACKED_LEN, got: bytes.len() })?;
         let out = Self::decode_unchecked(arr);
         validate_out(&out, limits)?;
         Ok(out)
@@ -295,9 +288,8 @@ impl CassieUserIn {
 
     /// Decodes a packet, checking its length and that every torque is finite.
     pub fn decode(bytes: &[u8]) -> Result<Self, DecodeError> {
-        let arr: &[u8; CASSIE_USER_IN_PACKED_LEN] = bytes
-            .try_into()
-            .map_err(|_| DecodeError::WrongLength { expected: CASSIE_USER_IN_PACKED_LEN, got: bytes.len() })?;
+        let arr: &[u8; CASSIE_USER_IN_PACKED_LEN] =
+            bytes.try_into().map_err(|_| DecodeError::WrongLength { expected: CASSIE_USER_IN_PACKED_LEN, got: bytes.len() })?;
         let u = Self::decode_unchecked(arr);
         validate_user_in(&u)?;
         Ok(u)

@@ -30,9 +30,7 @@ fn run(cases: u32) {
 
     // 1. Any length, any bytes.
     let mut runner = TestRunner::new(config.clone());
-    runner
-        .run(&proptest::collection::vec(any::<u8>(), 0..1600), |b| check_out(&b, &accepted))
-        .unwrap();
+    runner.run(&proptest::collection::vec(any::<u8>(), 0..1600), |b| check_out(&b, &accepted)).unwrap();
     // 2. A valid packet with 1..8 bytes overwritten (reaches the range checks and the Ok path).
     let mut runner = TestRunner::new(config.clone());
     let strat = proptest::collection::vec((0..CASSIE_OUT_PACKED_LEN, any::<u8>()), 1..8);

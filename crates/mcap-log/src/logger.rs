@@ -202,11 +202,7 @@ impl MultiLogger {
             return Err(LogError::WriterPanicked); // unreachable: only finish()/drop() join
         };
         let channels = thread.join().map_err(|_| LogError::WriterPanicked)??;
-        Ok(LogStats {
-            written: channels.iter().map(|c| c.written).sum(),
-            dropped: channels.iter().map(|c| c.dropped).sum(),
-            channels,
-        })
+        Ok(LogStats { written: channels.iter().map(|c| c.written).sum(), dropped: channels.iter().map(|c| c.dropped).sum(), channels })
     }
 }
 

@@ -117,8 +117,7 @@ pub(crate) fn run(
             break Err(e);
         }
         since_flush += pass;
-        let due = since_flush >= settings.flush_every
-            || (since_flush > 0 && last_flush.elapsed() >= settings.flush_interval);
+        let due = since_flush >= settings.flush_every || (since_flush > 0 && last_flush.elapsed() >= settings.flush_interval);
         if due {
             if let Err(e) = w.flush() {
                 break Err(e.into());

@@ -11,11 +11,7 @@ fn floats_round_trip_exactly() {
     // Parse the text with std's correctly rounded parser (as Python's json does; serde_json's
     // parser without `float_roundtrip` may be 1 ulp off near the subnormals).
     let text = std::str::from_utf8(&out).expect("utf-8");
-    let back: Vec<f64> = text
-        .trim_matches(['[', ']'])
-        .split(',')
-        .map(|t| t.parse().expect("a number"))
-        .collect();
+    let back: Vec<f64> = text.trim_matches(['[', ']']).split(',').map(|t| t.parse().expect("a number")).collect();
     assert_eq!(back.len(), values.len());
     for (a, b) in values.iter().zip(&back) {
         assert_eq!(a.to_bits(), b.to_bits(), "{a} → {b}");

@@ -99,10 +99,7 @@ fn typed_errors() {
     let mut builder = MultiLogger::builder(&path, LoggerSettings::default()).expect("create");
     let _ticks = builder.channel::<TickRecord>().expect("ticks");
     assert!(matches!(builder.channel::<TickRecord>(), Err(LogError::DuplicateTopic("/controller/tick"))));
-    assert!(matches!(
-        builder.channel_with_capacity::<SettingsRecord>(0),
-        Err(LogError::InvalidSetting("capacity"))
-    ));
+    assert!(matches!(builder.channel_with_capacity::<SettingsRecord>(0), Err(LogError::InvalidSetting("capacity"))));
     drop(builder);
     let missing = std::env::temp_dir().join("mcap-log-no-such-dir/x.mcap");
     assert!(matches!(MultiLogger::builder(&missing, LoggerSettings::default()), Err(LogError::Create { .. })));

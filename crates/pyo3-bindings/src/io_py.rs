@@ -66,7 +66,13 @@ impl RobotLink {
             }
             other => return Err(SettingsError::new_err(format!("transport must be 'shm' or 'udp', got {other:?}"))),
         };
-        Ok(Self { link, header: HeaderState::new(), last_header: PacketHeader::default(), out: CassieOut::sim_default(), received_invalid: 0 })
+        Ok(Self {
+            link,
+            header: HeaderState::new(),
+            last_header: PacketHeader::default(),
+            out: CassieOut::sim_default(),
+            received_invalid: 0,
+        })
     }
 
     /// Publishes robot-out from the simulator's state: q (23,) and v (22,) in the model's
@@ -93,7 +99,11 @@ impl RobotLink {
         js.position.copy_from_slice(&q[7..7 + NUM_JOINTS]);
         js.velocity.copy_from_slice(&v[6..6 + NUM_JOINTS]);
         self.out.set_joint_state(&js);
-        self.out.set_imu(&Imu { gyro: arr::<3>("gyro", &gyro)?, accel: arr::<3>("accel", &accel)?, orientation_wxyz: [q[3], q[4], q[5], q[6]] });
+        self.out.set_imu(&Imu {
+            gyro: arr::<3>("gyro", &gyro)?,
+            accel: arr::<3>("accel", &accel)?,
+            orientation_wxyz: [q[3], q[4], q[5], q[6]],
+        });
         if let Some(r) = radio {
             self.out.pelvis.radio.channel = arr::<16>("radio", &r)?;
         }

@@ -286,10 +286,16 @@ impl OscStander {
     }
 
     /// Motor torques (10,) for the state (q, v); raises if the QP did not solve.
-    fn torques<'py>(&mut self, py: Python<'py>, q: PyReadonlyArrayDyn<'py, f64>, v: PyReadonlyArrayDyn<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn torques<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: PyReadonlyArrayDyn<'py, f64>,
+        v: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = vec_of("q", &q, 23)?;
         let v = vec_of("v", &v, 22)?;
-        let input = OscInput { q: &q, v: &v, mode: 0, stance: Stance::Double, references: &self.refs, alpha: 0.0, impact_foot: None, dt: 1e-3 };
+        let input =
+            OscInput { q: &q, v: &v, mode: 0, stance: Stance::Double, references: &self.refs, alpha: 0.0, impact_foot: None, dt: 1e-3 };
         let out = self.osc.update(&self.cassie, &mut self.data, &input);
         if !out.status.is_usable() {
             return Err(CassieControlError::new_err(format!("QP failed: {:?}", out.status)));

@@ -79,13 +79,13 @@ type Service = ipc::Service;
 
 fn node() -> Result<Node<Service>, SetupError> {
     // Signals stay with the application (the robot binary installs its own SIGINT handling).
-    NodeBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<Service>()
-        .map_err(|e| shm_err("node")(&e))
+    NodeBuilder::new().signal_handling_mode(SignalHandlingMode::Disabled).create::<Service>().map_err(|e| shm_err("node")(&e))
 }
 
-fn service<T: ZeroCopySend + core::fmt::Debug + Copy + 'static>(node: &Node<Service>, name: &str) -> Result<PortFactory<Service, T, ()>, SetupError> {
+fn service<T: ZeroCopySend + core::fmt::Debug + Copy + 'static>(
+    node: &Node<Service>,
+    name: &str,
+) -> Result<PortFactory<Service, T, ()>, SetupError> {
     let name = ServiceName::new(name).map_err(|e| shm_err("service name")(&e))?;
     node.service_builder(&name)
         .publish_subscribe::<T>()

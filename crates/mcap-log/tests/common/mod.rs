@@ -91,8 +91,8 @@ pub struct Read {
 /// a killed process); returns them and whether the file ended cleanly. Panics on invalid JSON.
 pub fn read_lenient(path: &std::path::Path) -> (Vec<Read>, bool) {
     let bytes = std::fs::read(path).expect("log file readable");
-    let stream = mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
-        .expect("valid MCAP magic and header");
+    let stream =
+        mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into()).expect("valid MCAP magic and header");
     let mut out = Vec::new();
     for m in stream {
         match m {
