@@ -171,6 +171,33 @@ fn osc_problem_data<'py>(py: Python<'py>, seed: u64, friction: &str, tol: Option
     Ok(out)
 }
 
+/// References equal to the outputs at `q` (zero tracking error, zero desired velocity) for the
+/// double-stance objectives: two probe updates (left and right stance masks) evaluate every
+/// objective; with y_des = 0 the position error is −y.
+fn standing_references(cassie: &Cassie, osc: &mut Osc, data: &mut Data, q: &[f64]) -> PyResult<Vec<Reference>> {
+    let v = vec![0.0; 22];
+    let mut refs = vec![Reference::default(); index::COUNT];
+    let mut outputs = vec![None; index::COUNT];
+    for mode in [0, 2] {
+        let probe = OscInput { q, v: &v, mode, stance: Stance::Double, references: &refs, alpha: 0.0, impact_foot: None, dt: 1e-3 };
+        if osc.update(cassie, data, &probe).status == osc::QpStatus::NanInput {
+            return Err(crate::errors::ShapeError::new_err("q is not a valid configuration"));
+        }
+        for (i, rep) in osc.reports().iter().enumerate() {
+            if rep.active && outputs[i].is_none() {
+                outputs[i] = Some(-rep.eval.position_error);
+            }
+        }
+    }
+    let pelvis = cassie.model.body_index("pelvis").ok_or_else(|| ModelError::new_err("no pelvis body"))?;
+    for (i, r) in refs.iter_mut().enumerate() {
+        r.y = outputs[i].unwrap_or_else(Vector3::zeros);
+        r.orientation = UnitQuaternion::from_matrix(&data.body_rotation[pelvis]);
+    }
+    osc.reset();
+    Ok(refs)
+}
+
 /// Double stance at `q` (dim 23) and `v` (dim 22, our coordinates; default zero) with references equal to the current outputs
 /// (zero tracking error, zero desired rates and accelerations; with v ≠ 0 the Kd terms damp it): `Osc::update` (FSM mode left
 /// stance, so the right-foot objective is active too, asking for zero acceleration), repeated
@@ -192,35 +219,9 @@ fn osc_standing_torques<'py>(
         None => vec![0.0; 22],
     };
     let (cassie, mut osc, mut data) = build(friction_of(friction)?)?;
-    let mut refs = vec![Reference::default(); index::COUNT];
-    // A first update evaluates every objective at q: with y_des = 0 the position error is −y.
-    let probe = OscInput { q: &q, v: &v, mode: 0, stance: Stance::Double, references: &refs, alpha: 0.0, impact_foot: None, dt: 1e-3 };
-    let first = osc.update(&cassie, &mut data, &probe);
-    if first.status == osc::QpStatus::NanInput {
-        return Err(crate::errors::ShapeError::new_err("q is not a valid configuration"));
-    }
-    // Evaluate inactive objectives too, by probing the other stance mode (right stance).
-    let mut outputs = vec![None; index::COUNT];
-    for (i, rep) in osc.reports().iter().enumerate() {
-        if rep.active {
-            outputs[i] = Some(-rep.eval.position_error);
-        }
-    }
-    let probe_r = OscInput { mode: 2, ..probe };
-    osc.update(&cassie, &mut data, &probe_r);
-    for (i, rep) in osc.reports().iter().enumerate() {
-        if rep.active && outputs[i].is_none() {
-            outputs[i] = Some(-rep.eval.position_error);
-        }
-    }
-    let pelvis = cassie.model.body_index("pelvis").ok_or_else(|| ModelError::new_err("no pelvis body"))?;
-    for (i, r) in refs.iter_mut().enumerate() {
-        r.y = outputs[i].unwrap_or_else(Vector3::zeros);
-        r.orientation = UnitQuaternion::from_matrix(&data.body_rotation[pelvis]);
-    }
+    let refs = standing_references(&cassie, &mut osc, &mut data, &q)?;
     // Repeat until the smoothing term's u_prev is the QP's own answer (a fixed point), so the
     // result does not depend on the probes' inputs.
-    osc.reset();
     let input = OscInput { q: &q, v: &v, mode: 0, stance: Stance::Double, references: &refs, alpha: 0.0, impact_foot: None, dt: 1e-3 };
     let mut res = osc.update(&cassie, &mut data, &input);
     for _ in 0..200 {
@@ -261,27 +262,8 @@ impl OscStander {
     #[new]
     fn new(q_ref: PyReadonlyArrayDyn<'_, f64>) -> PyResult<Self> {
         let q = vec_of("q_ref", &q_ref, 23)?;
-        let v = vec![0.0; 22];
         let (cassie, mut osc, mut data) = build(FrictionModel::Pyramid)?;
-        let mut refs = vec![Reference::default(); index::COUNT];
-        let mut outputs = vec![None; index::COUNT];
-        for mode in [0, 2] {
-            let probe = OscInput { q: &q, v: &v, mode, stance: Stance::Double, references: &refs, alpha: 0.0, impact_foot: None, dt: 1e-3 };
-            if osc.update(&cassie, &mut data, &probe).status == osc::QpStatus::NanInput {
-                return Err(crate::errors::ShapeError::new_err("q_ref is not a valid configuration"));
-            }
-            for (i, rep) in osc.reports().iter().enumerate() {
-                if rep.active && outputs[i].is_none() {
-                    outputs[i] = Some(-rep.eval.position_error);
-                }
-            }
-        }
-        let pelvis = cassie.model.body_index("pelvis").ok_or_else(|| ModelError::new_err("no pelvis body"))?;
-        for (i, r) in refs.iter_mut().enumerate() {
-            r.y = outputs[i].unwrap_or_else(Vector3::zeros);
-            r.orientation = UnitQuaternion::from_matrix(&data.body_rotation[pelvis]);
-        }
-        osc.reset();
+        let refs = standing_references(&cassie, &mut osc, &mut data, &q)?;
         Ok(OscStander { cassie, osc, data, refs })
     }
 
