@@ -4,9 +4,8 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use dynamics::{Cassie, Data};
-use nalgebra::Vector3;
-use osc::cassie_objectives::{index, running_objectives};
-use osc::{Osc, OscInput, OscSettings, Reference, Stance};
+use osc::cassie_objectives::{running_objectives, standing_references};
+use osc::{Osc, OscInput, OscSettings, Stance};
 use std::hint::black_box;
 
 fn state(cassie: &Cassie) -> (Vec<f64>, Vec<f64>) {
@@ -15,24 +14,13 @@ fn state(cassie: &Cassie) -> (Vec<f64>, Vec<f64>) {
     (q, v)
 }
 
-fn refs() -> Vec<Reference> {
-    let mut r = vec![Reference::default(); index::COUNT];
-    r[index::PELVIS_LEFT_STANCE].y = Vector3::new(0.0, -0.1, 0.9);
-    r[index::PELVIS_RIGHT_STANCE].y = Vector3::new(0.0, 0.1, 0.9);
-    r[index::LEFT_FOOT].y = Vector3::new(0.05, 0.12, -0.8);
-    r[index::RIGHT_FOOT].y = Vector3::new(0.05, -0.12, -0.8);
-    r[index::LEFT_TOE].y.x = -1.6;
-    r[index::RIGHT_TOE].y.x = -1.6;
-    r
-}
-
 fn benches(c: &mut Criterion) {
     let cassie = Cassie::shipped().expect("shipped model");
     let objectives = running_objectives(&cassie).expect("objectives");
     let mut osc = Osc::new(&cassie, OscSettings::default(), objectives).expect("osc");
     let mut data = Data::new(&cassie.model);
     let (q, v) = state(&cassie);
-    let r = refs();
+    let r = standing_references();
     for (name, mode, stance, alpha) in [
         ("osc update: left stance, projection on", 0, Stance::Left, 1.0),
         ("osc update: left stance, projection off", 0, Stance::Left, 0.0),

@@ -4,7 +4,7 @@ use dynamics::Cassie;
 use nalgebra::Vector3;
 
 use crate::error::OscError;
-use crate::objective::{ObjectiveKind, TrackingObjective};
+use crate::objective::{ObjectiveKind, Reference, TrackingObjective};
 
 /// Index of each objective in [`running_objectives`]'s list (and so in the reference slice).
 pub mod index {
@@ -107,4 +107,18 @@ pub fn running_objectives(cassie: &Cassie) -> Result<Vec<TrackingObjective>, Osc
             mask(&[LS, LF, RS, RF]),
         ),
     ])
+}
+
+/// Fixed targets near Cassie's standing pose for [`running_objectives`] (zero rates): pelvis
+/// 0.9 m above and 0.1 m beside the stance toe, feet 0.8 m below and 0.12 m beside the pelvis,
+/// toes at −1.6 rad. A feasible task for tests, benches and solver cross-checks, not a gait.
+pub fn standing_references() -> Vec<Reference> {
+    let mut r = vec![Reference::default(); index::COUNT];
+    r[index::PELVIS_LEFT_STANCE].y = Vector3::new(0.0, -0.1, 0.9);
+    r[index::PELVIS_RIGHT_STANCE].y = Vector3::new(0.0, 0.1, 0.9);
+    r[index::LEFT_FOOT].y = Vector3::new(0.05, 0.12, -0.8);
+    r[index::RIGHT_FOOT].y = Vector3::new(0.05, -0.12, -0.8);
+    r[index::LEFT_TOE].y.x = -1.6;
+    r[index::RIGHT_TOE].y.x = -1.6;
+    r
 }

@@ -73,13 +73,7 @@ fn random_case(cassie: &Cassie, rng: &mut SplitMix) -> PyResult<(Vec<f64>, Vec<f
     q[5] = tilt.j;
     q[6] = tilt.k;
     let v = (0..22).map(|_| rng.uniform(-0.5, 0.5)).collect();
-    let mut refs = vec![Reference::default(); index::COUNT];
-    refs[index::PELVIS_LEFT_STANCE].y = Vector3::new(0.0, -0.1, 0.9);
-    refs[index::PELVIS_RIGHT_STANCE].y = Vector3::new(0.0, 0.1, 0.9);
-    refs[index::LEFT_FOOT].y = Vector3::new(0.05, 0.12, -0.8);
-    refs[index::RIGHT_FOOT].y = Vector3::new(0.05, -0.12, -0.8);
-    refs[index::LEFT_TOE].y.x = -1.6;
-    refs[index::RIGHT_TOE].y.x = -1.6;
+    let mut refs = osc::cassie_objectives::standing_references();
     for r in refs.iter_mut() {
         r.ydot = Vector3::new(rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2));
     }

@@ -3,7 +3,7 @@
 
 use dynamics::{Cassie, Data};
 use nalgebra::{UnitQuaternion, Vector3};
-use osc::cassie_objectives::{index, running_objectives};
+use osc::cassie_objectives::running_objectives;
 use osc::{Osc, OscInput, OscSettings, Reference, Stance};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -33,13 +33,7 @@ pub fn random_state(cassie: &Cassie, rng: &mut ChaCha8Rng) -> (Vec<f64>, Vec<f64
 
 /// References near the current outputs, so the QP has a meaningful but feasible task.
 pub fn references(rng: &mut ChaCha8Rng) -> Vec<Reference> {
-    let mut refs = vec![Reference::default(); index::COUNT];
-    refs[index::PELVIS_LEFT_STANCE].y = Vector3::new(0.0, -0.1, 0.9);
-    refs[index::PELVIS_RIGHT_STANCE].y = Vector3::new(0.0, 0.1, 0.9);
-    refs[index::LEFT_FOOT].y = Vector3::new(0.05, 0.12, -0.8);
-    refs[index::RIGHT_FOOT].y = Vector3::new(0.05, -0.12, -0.8);
-    refs[index::LEFT_TOE].y.x = -1.6;
-    refs[index::RIGHT_TOE].y.x = -1.6;
+    let mut refs = osc::cassie_objectives::standing_references();
     for r in refs.iter_mut() {
         r.ydot = Vector3::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2));
     }
