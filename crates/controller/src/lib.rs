@@ -83,7 +83,8 @@ pub struct Controller {
     record: TickRecord,
 }
 
-fn mode_index(mode: Mode) -> usize {
+/// The FSM mode as the objectives' mode-mask index (and the record's `mode`): 0 LS, 1 LF, 2 RS, 3 RF.
+pub(crate) fn mode_index(mode: Mode) -> usize {
     match mode {
         Mode::LeftStance => 0,
         Mode::LeftFlight => 1,

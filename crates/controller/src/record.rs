@@ -105,12 +105,7 @@ impl TickRecord {
             self.v.copy_from_slice(v);
         }
         self.command = [cmd.vx, cmd.vy, cmd.yaw_rate];
-        self.mode = match info.mode {
-            fsm::Mode::LeftStance => 0,
-            fsm::Mode::LeftFlight => 1,
-            fsm::Mode::RightStance => 2,
-            fsm::Mode::RightFlight => 3,
-        };
+        self.mode = crate::mode_index(info.mode) as u8;
         self.alpha = info.alpha;
         self.impact_foot = impact_foot.map_or(-1, |k| k as i8);
         self.u = *u;
