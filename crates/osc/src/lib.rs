@@ -21,7 +21,7 @@ pub use clarabel;
 pub use error::{OscError, QpStatus};
 pub use objective::{ObjectiveKind, Reference, TrackingObjective};
 pub use osc::{Command, ObjectiveReport, Osc, OscInput, OscOutput, QpSolution};
-pub use qp::Stance;
+pub use qp::{SolvePath, Stance};
 pub use settings::{FrictionModel, OscSettings, ProjectionSettings};
 
 /// Velocity dimension.

@@ -17,7 +17,7 @@ use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, Vector3};
 use crate::error::{OscError, QpStatus};
 use crate::objective::{Evaluation, Reference, TrackingObjective, commanded_acceleration, evaluate, yaw_frame};
 use crate::projection::Projection;
-use crate::qp::{ModeProblem, Stance};
+use crate::qp::{ModeProblem, SolvePath, Stance};
 use crate::settings::OscSettings;
 use crate::{NH, NU, NV, NX_MAX, NY_MAX};
 
@@ -123,8 +123,6 @@ pub struct Osc {
     a0: SVector<f64, NV>,
     lam: SMatrix<f64, NH, NX_MAX>,
     lam0: SVector<f64, NH>,
-    p: SMatrix<f64, NX_MAX, NX_MAX>,
-    qv: SVector<f64, NX_MAX>,
     x: SVector<f64, NX_MAX>,
     rows_j: SMatrix<f64, NY_MAX, NV>,
     rows_c: SVector<f64, NY_MAX>,
@@ -193,8 +191,6 @@ impl Osc {
             a0: SVector::zeros(),
             lam: SMatrix::zeros(),
             lam0: SVector::zeros(),
-            p: SMatrix::zeros(),
-            qv: SVector::zeros(),
             x: SVector::zeros(),
             rows_j: SMatrix::zeros(),
             rows_c: SVector::zeros(),
@@ -241,7 +237,12 @@ impl Osc {
     pub fn qp_shift(&self, stance: Stance) -> &[f64] {
         self.problems[stance as usize].shift()
     }
-    /// Clarabel's own primal solution y of the last solve of `stance` (x = y + x̄).
+    /// How the last solve of `stance` found its answer (see [`OscSettings::screen_constraints`]).
+    pub fn solve_path(&self, stance: Stance) -> SolvePath {
+        self.problems[stance as usize].path()
+    }
+    /// Clarabel's own primal solution y of the last solve of `stance` (x = y + x̄); zero when
+    /// the solver was skipped.
     pub fn solver_primal(&self, stance: Stance) -> &[f64] {
         self.problems[stance as usize].solver_primal()
     }
@@ -323,34 +324,59 @@ impl Osc {
         self.project(input, &minv, &k);
         self.stack_rows(input);
 
-        // Condensation (module docs).
+        let minv_h = minv * self.h;
+        let jh_minv_h = self.jh * minv_h;
+        self.a0 = -minv_h + k * (jh_minv_h - self.jh_dv);
+        self.lam0 = s_inv * (jh_minv_h - self.jh_dv);
+        // Condensation (module docs) and the QP, at the mode's size.
+        let (status, iters) = match input.stance {
+            Stance::Flight => self.condense_and_solve::<{ NU }>(input, &minv, &k, &s_inv),
+            Stance::Left | Stance::Right => self.condense_and_solve::<{ NU + 6 }>(input, &minv, &k, &s_inv),
+            Stance::Double => self.condense_and_solve::<{ NU + 12 }>(input, &minv, &k, &s_inv),
+        };
+        if status.is_usable() {
+            self.record_solution(input.stance);
+        }
+        (status, iters)
+    }
+
+    /// A_x, Λ, the cost (P, q) and the solve for a mode with `NX` = `stance.nx()` variables; the
+    /// results are stored zero-padded in the `NX_MAX`-sized fields.
+    fn condense_and_solve<const NX: usize>(
+        &mut self,
+        input: &OscInput<'_>,
+        minv: &SMatrix<f64, NV, NV>,
+        k: &SMatrix<f64, NV, NH>,
+        s_inv: &SMatrix<f64, NH, NH>,
+    ) -> (QpStatus, u32) {
         let stance = input.stance;
-        let nx = stance.nx();
-        let mut w = SMatrix::<f64, NV, NX_MAX>::zeros();
+        if stance.nx() != NX {
+            return (QpStatus::NumericalError, 0);
+        }
+        let mut w = SMatrix::<f64, NV, NX>::zeros();
         for (c, &iv) in self.motor_v.iter().enumerate() {
             w.set_column(c, &minv.column(iv));
         }
         let mut col = NU;
         for foot in 0..2 {
-            if stance.feet()[foot] {
+            if stance.feet()[foot] && col + 6 <= NX {
                 let block = minv * self.jc[foot].transpose();
                 w.fixed_columns_mut::<6>(col).copy_from(&block);
                 col += 6;
             }
         }
         let jh_w = self.jh * w;
-        self.ax = w - k * jh_w;
-        let minv_h = minv * self.h;
-        let jh_minv_h = self.jh * minv_h;
-        self.a0 = -minv_h + k * (jh_minv_h - self.jh_dv);
-        self.lam = -(s_inv * jh_w);
-        self.lam0 = s_inv * (jh_minv_h - self.jh_dv);
-
-        self.assemble_cost(input, nx);
-        let (status, iters) = self.problems[stance as usize].solve(&self.p, &self.qv, &mut self.x);
-        if status.is_usable() {
-            self.record_solution(stance);
-        }
+        let ax: SMatrix<f64, NV, NX> = w - k * jh_w;
+        let lam: SMatrix<f64, NH, NX> = -(s_inv * jh_w);
+        let (p, qv) = self.assemble_cost::<NX>(input, &ax, &lam);
+        let mut x = SVector::<f64, NX>::zeros();
+        let (status, iters) = self.problems[stance as usize].solve(&p, &qv, &mut x);
+        self.ax.fill(0.0);
+        self.lam.fill(0.0);
+        self.x.fill(0.0);
+        self.ax.fixed_columns_mut::<NX>(0).copy_from(&ax);
+        self.lam.fixed_columns_mut::<NX>(0).copy_from(&lam);
+        self.x.fixed_rows_mut::<NX>(0).copy_from(&x);
         (status, iters)
     }
 
@@ -468,66 +494,62 @@ impl Osc {
         }
     }
 
-    /// P and q of the condensed QP (½xᵀPx + qᵀx), from the tracking rows and the regularisers.
-    fn assemble_cost(&mut self, input: &OscInput<'_>, nx: usize) {
+    /// P and q of the condensed QP (½xᵀPx + qᵀx) in `NX` variables, from the tracking rows and
+    /// the regularisers, given v̇ = A_x x + a₀ and λ_h = Λx + λ₀.
+    fn assemble_cost<const NX: usize>(
+        &self,
+        input: &OscInput<'_>,
+        ax: &SMatrix<f64, NV, NX>,
+        lam: &SMatrix<f64, NH, NX>,
+    ) -> (SMatrix<f64, NX, NX>, SVector<f64, NX>) {
         let s = &self.settings;
         let scale = if s.projection.scale_force_regularisers { 1.0 + input.alpha } else { 1.0 };
         // Tracking: Σ (G x + c)ᵀ W (G x + c), G = J A_x, c = J a₀ + J̇v − ÿ_cmd.
-        let g = self.rows_j * self.ax;
+        let g = self.rows_j * ax;
         let c = self.rows_j * self.a0 + self.rows_c;
         let mut wg = g;
         for r in 0..NY_MAX {
             let wr = self.rows_w[r];
             wg.row_mut(r).scale_mut(wr);
         }
-        self.p = (g.transpose() * wg) * 2.0;
-        self.qv = (wg.transpose() * c) * 2.0;
+        let mut p: SMatrix<f64, NX, NX> = (g.transpose() * wg) * 2.0;
+        let mut qv: SVector<f64, NX> = (wg.transpose() * c) * 2.0;
         // Acceleration regulariser ½ v̇ᵀ(w W_a)v̇.
-        let mut wa_ax = self.ax;
+        let mut wa_ax = *ax;
         for r in 0..NV {
             let wr = s.w_accel * s.w_accel_per_dof[r];
             wa_ax.row_mut(r).scale_mut(wr);
         }
-        self.p += self.ax.transpose() * wa_ax;
-        self.qv += wa_ax.transpose() * self.a0;
+        p += ax.transpose() * wa_ax;
+        qv += wa_ax.transpose() * self.a0;
         // Soft contact ½ w_s ‖J_c,act v̇ + J̇_c,act v‖²: front y, z and rear x, y, z per stance foot.
         for foot in 0..2 {
             if !input.stance.feet()[foot] {
                 continue;
             }
-            for row in [1usize, 2, 3, 4, 5] {
-                let jr = self.jc[foot].row(row);
-                let gr = jr * self.ax;
-                let cr = (jr * self.a0)[0] + self.jc_dv[foot][row];
-                self.p += gr.transpose() * gr * s.w_soft_contact;
-                self.qv += gr.transpose() * (cr * s.w_soft_contact);
-            }
+            let gc: SMatrix<f64, 6, NX> = self.jc[foot] * ax;
+            let cc: SVector<f64, 6> = self.jc[foot] * self.a0 + self.jc_dv[foot];
+            let rows = gc.fixed_rows::<5>(1);
+            p += rows.transpose() * rows * s.w_soft_contact;
+            qv += rows.transpose() * cc.fixed_rows::<5>(1) * s.w_soft_contact;
         }
         // Inputs: ½ w_u uᵀW u + ½ w_s (u − u_prev)ᵀ W (u − u_prev).
-        for k in 0..NU {
+        for k in 0..NU.min(NX) {
             let wk = s.w_input_per_motor[k];
-            self.p[(k, k)] += (s.w_input + s.w_input_smoothing) * wk;
-            self.qv[k] -= s.w_input_smoothing * wk * self.u_prev[k];
+            p[(k, k)] += (s.w_input + s.w_input_smoothing) * wk;
+            qv[k] -= s.w_input_smoothing * wk * self.u_prev[k];
         }
         // Contact forces ½ (1+α) w_λ λᵀ diag λ.
-        for j in NU..nx {
-            self.p[(j, j)] += scale * s.w_lambda_c * s.w_lambda_c_axes[(j - NU) % 3];
+        for j in NU..NX {
+            p[(j, j)] += scale * s.w_lambda_c * s.w_lambda_c_axes[(j - NU) % 3];
         }
         // Holonomic forces ½ (1+α) w_h ‖Λx + λ₀‖².
         let wh = scale * s.w_lambda_h;
-        self.p += self.lam.transpose() * self.lam * wh;
-        self.qv += self.lam.transpose() * self.lam0 * wh;
-        // Unused variables of smaller modes: keep P positive definite there.
-        for j in nx..NX_MAX {
-            for i in 0..NX_MAX {
-                self.p[(i, j)] = 0.0;
-                self.p[(j, i)] = 0.0;
-            }
-            self.p[(j, j)] = 1.0;
-            self.qv[j] = 0.0;
-        }
+        p += lam.transpose() * lam * wh;
+        qv += lam.transpose() * self.lam0 * wh;
         // Symmetrise against round-off.
-        self.p = (self.p + self.p.transpose()) * 0.5;
+        let p = (p + p.transpose()) * 0.5;
+        (p, qv)
     }
 
     fn record_solution(&mut self, stance: Stance) {

@@ -20,9 +20,9 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
+use crate::NU;
 use crate::error::{OscError, QpStatus};
 use crate::settings::{FrictionModel, OscSettings};
-use crate::{NU, NX_MAX};
 
 /// Which feet carry contact forces in the QP.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -55,18 +55,63 @@ impl Stance {
     pub const ALL: [Stance; 4] = [Stance::Flight, Stance::Left, Stance::Right, Stance::Double];
 }
 
+/// How one update's QP was solved (constraint screening, see
+/// [`OscSettings::screen_constraints`](crate::OscSettings::screen_constraints)). Every path
+/// returns the optimum of the full problem.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SolvePath {
+    /// The unconstrained minimiser satisfied every constraint: no solver call.
+    Unconstrained,
+    /// The problem without the input box was solved and its solution satisfied the box: one
+    /// (smaller) solver call.
+    WithoutInputLimits,
+    /// The full problem was solved: one solver call.
+    Full,
+    /// The problem without the box was solved, violated it, and the full problem was solved:
+    /// two solver calls.
+    WithoutInputLimitsThenFull,
+}
+
+impl SolvePath {
+    /// Number of Clarabel solves on this path.
+    pub fn solver_calls(self) -> u32 {
+        match self {
+            SolvePath::Unconstrained => 0,
+            SolvePath::WithoutInputLimits | SolvePath::Full => 1,
+            SolvePath::WithoutInputLimitsThenFull => 2,
+        }
+    }
+    /// A small code for logs: 0 unconstrained, 1 without input limits, 2 full, 3 both.
+    pub fn code(self) -> u8 {
+        match self {
+            SolvePath::Unconstrained => 0,
+            SolvePath::WithoutInputLimits => 1,
+            SolvePath::Full => 2,
+            SolvePath::WithoutInputLimitsThenFull => 3,
+        }
+    }
+}
+
 /// A mode's solver and the value buffers that feed it.
 pub(crate) struct ModeProblem {
     pub nx: usize,
+    /// The full problem, and (stance modes) the same problem without the input box.
     solver: DefaultSolver<f64>,
+    relaxed: Option<DefaultSolver<f64>>,
+    /// The relaxed problem's b (the friction rows of `b_values`).
+    b_relaxed: Vec<f64>,
     /// Upper-triangular P values in CSC order (column-major, rows 0..=c of each column c).
     p_values: Vec<f64>,
     q_values: Vec<f64>,
     /// The shift x̄ of the last solve (solver variable y = x − x̄) and the shifted b it saw.
     shift: Vec<f64>,
     b_values: Vec<f64>,
-    /// The last solution x = y + x̄.
+    /// The last solution x = y + x̄, and the solver's y.
     x_values: Vec<f64>,
+    y_values: Vec<f64>,
+    /// Constraint screening on (see [`ModeProblem::solve`]) and the last solve's path.
+    screen: bool,
+    path: SolvePath,
     /// The problem's constraint matrix and right-hand side (fixed), kept for export and checks.
     pub a: CscMatrix<f64>,
     pub b: Vec<f64>,
@@ -103,12 +148,14 @@ fn dense_upper(n: usize, values: Vec<f64>) -> CscMatrix<f64> {
     CscMatrix::new(n, n, colptr, rowval, values)
 }
 
-impl ModeProblem {
-    pub fn new(stance: Stance, s: &OscSettings) -> Result<ModeProblem, OscError> {
-        let nx = stance.nx();
-        let npoints = 2 * stance.feet().iter().filter(|f| **f).count();
-        let (mut ri, mut ci, mut vals, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut row = 0;
+/// Constraints A x + s = b, s ∈ cones, of a mode: the input box (2·NU rows, first) if `with_box`,
+/// then the friction rows of each contact point.
+fn constraints(stance: Stance, s: &OscSettings, with_box: bool) -> (CscMatrix<f64>, Vec<f64>, Vec<SupportedConeT<f64>>) {
+    let nx = stance.nx();
+    let npoints = 2 * stance.feet().iter().filter(|f| **f).count();
+    let (mut ri, mut ci, mut vals, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut row = 0;
+    if with_box {
         // Input box: u ≤ u_max and −u ≤ u_max.
         for k in 0..NU {
             for sign in [1.0, -1.0] {
@@ -119,44 +166,95 @@ impl ModeProblem {
                 row += 1;
             }
         }
-        let mut cones = Vec::new();
-        let mu = s.mu;
-        match s.friction {
-            FrictionModel::Pyramid => {
-                for p in 0..npoints {
-                    let base = NU + 3 * p;
-                    // −λz ≤ 0; ±λx − μλz ≤ 0; ±λy − μλz ≤ 0.
-                    let rows: [&[(usize, f64)]; 5] =
-                        [&[(2, -1.0)], &[(0, 1.0), (2, -mu)], &[(0, -1.0), (2, -mu)], &[(1, 1.0), (2, -mu)], &[(1, -1.0), (2, -mu)]];
-                    for entries in rows {
-                        for &(axis, v) in entries {
-                            ri.push(row);
-                            ci.push(base + axis);
-                            vals.push(v);
-                        }
-                        b.push(0.0);
-                        row += 1;
-                    }
-                }
-                cones.push(SupportedConeT::NonnegativeConeT(2 * NU + 5 * npoints));
-            }
-            FrictionModel::Cone => {
-                cones.push(SupportedConeT::NonnegativeConeT(2 * NU));
-                for p in 0..npoints {
-                    let base = NU + 3 * p;
-                    // s = (μλz, λx, λy) ∈ SOC(3).
-                    for (axis, v) in [(2, -mu), (0, -1.0), (1, -1.0)] {
+    }
+    let n_box = row;
+    let mut cones = Vec::new();
+    let mu = s.mu;
+    match s.friction {
+        FrictionModel::Pyramid => {
+            for p in 0..npoints {
+                let base = NU + 3 * p;
+                // −λz ≤ 0; ±λx − μλz ≤ 0; ±λy − μλz ≤ 0.
+                let rows: [&[(usize, f64)]; 5] =
+                    [&[(2, -1.0)], &[(0, 1.0), (2, -mu)], &[(0, -1.0), (2, -mu)], &[(1, 1.0), (2, -mu)], &[(1, -1.0), (2, -mu)]];
+                for entries in rows {
+                    for &(axis, v) in entries {
                         ri.push(row);
                         ci.push(base + axis);
                         vals.push(v);
-                        b.push(0.0);
-                        row += 1;
                     }
-                    cones.push(SupportedConeT::SecondOrderConeT(3));
+                    b.push(0.0);
+                    row += 1;
                 }
             }
+            if row > 0 {
+                cones.push(SupportedConeT::NonnegativeConeT(row));
+            }
         }
-        let a = CscMatrix::new_from_triplets(row, nx, ri, ci, vals);
+        FrictionModel::Cone => {
+            if n_box > 0 {
+                cones.push(SupportedConeT::NonnegativeConeT(n_box));
+            }
+            for p in 0..npoints {
+                let base = NU + 3 * p;
+                // s = (μλz, λx, λy) ∈ SOC(3).
+                for (axis, v) in [(2, -mu), (0, -1.0), (1, -1.0)] {
+                    ri.push(row);
+                    ci.push(base + axis);
+                    vals.push(v);
+                    b.push(0.0);
+                    row += 1;
+                }
+                cones.push(SupportedConeT::SecondOrderConeT(3));
+            }
+        }
+    }
+    (CscMatrix::new_from_triplets(row, nx, ri, ci, vals), b, cones)
+}
+
+/// Whether the slack `s` lies in `cones` (non-negative orthant and second-order cones (t, x)
+/// with ‖x‖ ≤ t), in cone order.
+fn in_cones(cones: &[SupportedConeT<f64>], s: &[f64]) -> bool {
+    let mut row = 0;
+    for cone in cones {
+        match cone {
+            SupportedConeT::NonnegativeConeT(m) => {
+                if s[row..row + m].iter().any(|v| *v < 0.0) {
+                    return false;
+                }
+                row += m;
+            }
+            SupportedConeT::SecondOrderConeT(m) => {
+                let t = s[row];
+                let norm = s[row + 1..row + m].iter().map(|v| v * v).sum::<f64>().sqrt();
+                if norm > t {
+                    return false;
+                }
+                row += m;
+            }
+            _ => return false,
+        }
+    }
+    true
+}
+
+fn status_of(s: SolverStatus) -> QpStatus {
+    match s {
+        SolverStatus::Solved => QpStatus::Solved,
+        SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
+        SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
+        SolverStatus::PrimalInfeasible
+        | SolverStatus::DualInfeasible
+        | SolverStatus::AlmostPrimalInfeasible
+        | SolverStatus::AlmostDualInfeasible => QpStatus::Infeasible,
+        _ => QpStatus::NumericalError,
+    }
+}
+
+impl ModeProblem {
+    pub fn new(stance: Stance, s: &OscSettings) -> Result<ModeProblem, OscError> {
+        let nx = stance.nx();
+        let (a, b, cones) = constraints(stance, s, true);
         // Set up with an identity Hessian; every tick overwrites P and q.
         let mut p_values = vec![0.0; nx * (nx + 1) / 2];
         let mut idx = 0;
@@ -168,20 +266,57 @@ impl ModeProblem {
         }
         let p = dense_upper(nx, p_values.clone());
         let q_values = vec![0.0; nx];
-        let solver = DefaultSolver::new(&p, &q_values, &a, &b, &cones, solver_settings(s)?).map_err(|e| OscError::Solver(e.to_string()))?;
+        let settings = solver_settings(s)?;
+        let solver = DefaultSolver::new(&p, &q_values, &a, &b, &cones, settings.clone()).map_err(|e| OscError::Solver(e.to_string()))?;
+        // Stance modes also get the problem without the input box (screening, see `solve`).
+        let relaxed = if nx > NU && s.screen_constraints {
+            let (a_r, b_r, cones_r) = constraints(stance, s, false);
+            Some(DefaultSolver::new(&p, &q_values, &a_r, &b_r, &cones_r, settings).map_err(|e| OscError::Solver(e.to_string()))?)
+        } else {
+            None
+        };
         let b_values = b.clone();
-        Ok(ModeProblem { nx, solver, p_values, q_values, shift: vec![0.0; nx], b_values, x_values: vec![0.0; nx], a, b, cones })
+        Ok(ModeProblem {
+            nx,
+            solver,
+            relaxed,
+            b_relaxed: b[2 * NU..].to_vec(),
+            p_values,
+            q_values,
+            shift: vec![0.0; nx],
+            b_values,
+            x_values: vec![0.0; nx],
+            y_values: vec![0.0; nx],
+            screen: s.screen_constraints,
+            path: SolvePath::Full,
+            a,
+            b,
+            cones,
+        })
     }
 
-    /// Loads the upper triangle of the leading nx × nx block of `p` and the first nx entries of
-    /// `q`, solves, and writes the primal solution into `x`. Returns the status and iterations.
-    pub fn solve(
+    /// Solves the mode's QP ½xᵀPx + qᵀx subject to its constraints, with `p` and `q` of this
+    /// mode's size (`NX` must equal [`Stance::nx`]). Returns the status and the solver iterations
+    /// (summed over solver calls) and writes x into `x`.
+    ///
+    /// Constraint screening (when enabled), exact because the problem is convex with P ≻ 0: a
+    /// minimiser of the problem with fewer constraints that satisfies the omitted ones is the
+    /// full problem's optimum. So (1) if the unconstrained minimiser x̄ = −P⁻¹q satisfies every
+    /// constraint it is returned without calling the solver; (2) in stance, if x̄ satisfies the
+    /// input box, the problem with friction constraints only is solved, and its solution is
+    /// returned if it satisfies the box; (3) otherwise the full problem is solved.
+    pub fn solve<const NX: usize>(
         &mut self,
-        p: &nalgebra::SMatrix<f64, NX_MAX, NX_MAX>,
-        q: &nalgebra::SVector<f64, NX_MAX>,
-        x: &mut nalgebra::SVector<f64, NX_MAX>,
+        p: &nalgebra::SMatrix<f64, NX, NX>,
+        q: &nalgebra::SVector<f64, NX>,
+        x: &mut nalgebra::SVector<f64, NX>,
     ) -> (QpStatus, u32) {
         let n = self.nx;
+        x.fill(0.0);
+        self.path = SolvePath::Full;
+        if n != NX {
+            return (QpStatus::NumericalError, 0);
+        }
         let mut idx = 0;
         for c in 0..n {
             for r in 0..=c {
@@ -192,14 +327,13 @@ impl ModeProblem {
         if p.iter().chain(q.iter()).any(|v| !v.is_finite()) {
             return (QpStatus::NanInput, 0);
         }
-        // Shift to the unconstrained minimiser (module docs). The padding block of smaller modes
-        // is the identity with q = 0 there, so the full-size factorisation serves every mode.
+        // Shift to the unconstrained minimiser (module docs).
         self.shift.fill(0.0);
+        let mut definite = false;
         if let Some(chol) = nalgebra::Cholesky::new(*p) {
             let xbar = chol.solve(&(-q));
-            for k in 0..n {
-                self.shift[k] = xbar[k];
-            }
+            self.shift.copy_from_slice(xbar.as_slice());
+            definite = true;
         }
         for k in 0..n {
             self.q_values[k] = q[k] + (0..n).map(|j| p[(k, j)] * self.shift[j]).sum::<f64>();
@@ -213,33 +347,71 @@ impl ModeProblem {
         if self.q_values.iter().chain(self.b_values.iter()).chain(self.shift.iter()).any(|v| !v.is_finite()) {
             return (QpStatus::NanInput, 0);
         }
+        let screen = self.screen && definite;
+        // (1) With y = 0 the slack is s = b − A x̄ = b_values.
+        if screen && in_cones(&self.cones, &self.b_values) {
+            self.path = SolvePath::Unconstrained;
+            self.y_values.fill(0.0);
+            for k in 0..n {
+                x[k] = self.shift[k];
+                self.x_values[k] = x[k];
+            }
+            return (QpStatus::Solved, 0);
+        }
+        // (2) Friction only, if x̄ is inside the input box.
+        let n_box = 2 * NU;
+        let mut iterations = 0;
+        if screen && self.b_values[..n_box].iter().all(|s| *s >= 0.0) {
+            if let Some(relaxed) = self.relaxed.as_mut() {
+                self.b_relaxed.copy_from_slice(&self.b_values[n_box..]);
+                if relaxed.update_P(&self.p_values).is_ok()
+                    && relaxed.update_q(&self.q_values).is_ok()
+                    && relaxed.update_b(&self.b_relaxed).is_ok()
+                {
+                    relaxed.solve();
+                    let sol = &relaxed.solution;
+                    iterations = sol.iterations;
+                    self.path = SolvePath::WithoutInputLimitsThenFull;
+                    let status = status_of(sol.status);
+                    // The box holds at y iff b_box − A_box y ≥ 0 row by row (rows +u_k, −u_k).
+                    let inside = (0..NU).all(|k| sol.x[k] <= self.b_values[2 * k] && -sol.x[k] <= self.b_values[2 * k + 1]);
+                    if status.is_usable() && inside && sol.x.iter().all(|v| v.is_finite()) {
+                        self.path = SolvePath::WithoutInputLimits;
+                        for k in 0..n {
+                            self.y_values[k] = sol.x[k];
+                            x[k] = sol.x[k] + self.shift[k];
+                            self.x_values[k] = x[k];
+                        }
+                        return (status, iterations);
+                    }
+                }
+            }
+        }
+        // (3) The full problem.
         if self.solver.update_P(&self.p_values).is_err()
             || self.solver.update_q(&self.q_values).is_err()
             || self.solver.update_b(&self.b_values).is_err()
         {
-            return (QpStatus::NumericalError, 0);
+            return (QpStatus::NumericalError, iterations);
         }
         self.solver.solve();
         let sol = &self.solver.solution;
-        let status = match sol.status {
-            SolverStatus::Solved => QpStatus::Solved,
-            SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
-            SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
-            SolverStatus::PrimalInfeasible
-            | SolverStatus::DualInfeasible
-            | SolverStatus::AlmostPrimalInfeasible
-            | SolverStatus::AlmostDualInfeasible => QpStatus::Infeasible,
-            _ => QpStatus::NumericalError,
-        };
-        x.fill(0.0);
+        let status = status_of(sol.status);
+        iterations += sol.iterations;
         for k in 0..n {
+            self.y_values[k] = sol.x[k];
             x[k] = sol.x[k] + self.shift[k];
             self.x_values[k] = x[k];
         }
         if status.is_usable() && x.iter().any(|v| !v.is_finite()) {
-            return (QpStatus::NumericalError, sol.iterations);
+            return (QpStatus::NumericalError, iterations);
         }
-        (status, sol.iterations)
+        (status, iterations)
+    }
+
+    /// How the last solve found its answer.
+    pub fn path(&self) -> SolvePath {
+        self.path
     }
 
     /// The P values last loaded (upper triangle, CSC order), q and b: the exact data the solver
@@ -258,8 +430,8 @@ impl ModeProblem {
         &self.x_values
     }
 
-    /// The solver's own last primal solution y (dim nx).
+    /// The solver's own last primal solution y (dim nx); zero when the solver was skipped.
     pub fn solver_primal(&self) -> &[f64] {
-        &self.solver.solution.x
+        &self.y_values
     }
 }

@@ -73,6 +73,11 @@ pub struct OscSettings {
     pub tol_gap: f64,
     /// Feasibility tolerance. Default 1e-7.
     pub tol_feas: f64,
+    /// Constraint screening: return the unconstrained minimiser when it satisfies every
+    /// constraint, and in stance try the problem without the input box before the full one (both
+    /// exact, see [`SolvePath`](crate::SolvePath)). Off: every update solves the full problem.
+    /// Default true.
+    pub screen_constraints: bool,
     /// Impact-invariant projection.
     pub projection: ProjectionSettings,
     /// Fallback when the QP fails: time constant (s) with which the last good input decays.
@@ -109,6 +114,7 @@ impl Default for OscSettings {
             max_iter: 50,
             tol_gap: 1e-7,
             tol_feas: 1e-7,
+            screen_constraints: true,
             projection: ProjectionSettings::default(),
             fallback_decay_tau: 0.02,
             fallback_damping_after: 50,

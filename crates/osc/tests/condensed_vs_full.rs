@@ -320,7 +320,13 @@ fn worst_disagreement(friction: FrictionModel, tol: f64) -> f64 {
         let refs = common::references(&mut rng);
         let u_prev: Vec<f64> = osc.previous_input().iter().copied().collect();
         let out = osc.update(&cassie, &mut data, &common::input(&q, &v, &refs, mode, stance, alpha, impact));
-        assert_eq!(out.status, QpStatus::Solved, "trial {trial}, tolerance {tol:e}");
+        // At 1e-9 Clarabel may stop at its reduced-accuracy level (`AlmostSolved`) on a hard
+        // instance; the agreement below is still checked.
+        if tol >= OscSettings::default().tol_gap {
+            assert_eq!(out.status, QpStatus::Solved, "trial {trial}, tolerance {tol:e}");
+        } else {
+            assert!(out.status.is_usable(), "trial {trial}, tolerance {tol:e}: {:?}", out.status);
+        }
         let full = solve_full(&osc, stance, alpha, &u_prev);
 
         let x = osc.qp_primal(stance);

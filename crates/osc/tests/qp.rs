@@ -122,3 +122,98 @@ fn settings_from_toml_and_validation() {
     assert!(OscSettings::from_toml_str("torque_limits = [1.0, 2.0]").is_err());
     assert!(OscSettings::from_toml_str("no_such_setting = 1").is_err());
 }
+
+/// Constraint screening returns the full problem's optimum: on random states in every mode and
+/// both friction models, the screening and the always-full controllers agree to the solver's
+/// tolerance, and every path occurs.
+#[test]
+fn constraint_screening_gives_the_full_problems_optimum() {
+    use osc::SolvePath;
+    let cassie = common::cassie();
+    for friction in [FrictionModel::Pyramid, FrictionModel::Cone] {
+        let mut paths = std::collections::HashMap::new();
+        // The shipped torque limits and tighter ones, so that the box is active in some states.
+        for limits in [OscSettings::default().torque_limits, vec![45.0; 10], vec![70.0; 10], vec![100.0; 10]] {
+            let base = OscSettings { friction, torque_limits: limits, ..OscSettings::default() };
+            let mut screening = common::osc(&cassie, OscSettings { screen_constraints: true, ..base.clone() });
+            let mut full = common::osc(&cassie, OscSettings { screen_constraints: false, ..base.clone() });
+            let mut data = common::data(&cassie);
+            let mut rng = common::rng(91);
+            for trial in 0..160 {
+                let (q, v) = common::random_state(&cassie, &mut rng);
+                let refs = common::references(&mut rng);
+                let (mode, stance) = if trial % 5 == 4 { (0, Stance::Double) } else { common::MODES[trial % 4] };
+                let input = common::input(&q, &v, &refs, mode, stance, 0.3, Some(trial % 2));
+                // Same smoothing memory in both, so both see the same QP.
+                screening.reset();
+                full.reset();
+                let a = screening.update(&cassie, &mut data, &input);
+                let b = full.update(&cassie, &mut data, &input);
+                assert!(a.status.is_usable() && b.status.is_usable(), "trial {trial}: {:?} {:?}", a.status, b.status);
+                assert_eq!(full.solve_path(stance), SolvePath::Full);
+                let path = screening.solve_path(stance);
+                *paths.entry(path).or_insert(0) += 1;
+                if path == SolvePath::Unconstrained {
+                    assert_eq!(a.iterations, 0);
+                }
+                let (xa, xb) = (screening.qp_primal(stance), full.qp_primal(stance));
+                let scale = 1.0 + xb.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                let diff = xa.iter().zip(xb).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+                // 5e-5: the interior-point tolerance on cone double-stance points, as in
+                // tests/condensed_vs_full.rs.
+                assert!(diff < 5e-5 * scale, "{friction:?} trial {trial} {stance:?} {path:?}: |Δx| = {diff:e} (scale {scale:e})");
+            }
+        }
+        eprintln!("{friction:?}: paths {paths:?}");
+        // (The fourth path, WithoutInputLimitsThenFull, is built on purpose in the next test.)
+        for path in [SolvePath::Unconstrained, SolvePath::WithoutInputLimits, SolvePath::Full] {
+            assert!(paths.get(&path).copied().unwrap_or(0) > 0, "{friction:?}: path {path:?} never taken: {paths:?}");
+        }
+    }
+}
+
+/// The screening's last resort: x̄ inside the input box, the friction-only optimum outside it.
+/// A torque limit placed between the two forces that path, and the answer is still the full
+/// problem's optimum (and respects the limit).
+#[test]
+fn screening_falls_back_to_the_full_problem_when_the_box_is_violated() {
+    use osc::SolvePath;
+    let cassie = common::cassie();
+    let mut data = common::data(&cassie);
+    let mut rng = common::rng(17);
+    let wide = OscSettings { torque_limits: vec![1e4; 10], screen_constraints: false, ..OscSettings::default() };
+    let mut probe = common::osc(&cassie, wide);
+    let mut built = 0;
+    for trial in 0..200 {
+        let (q, v) = common::random_state(&cassie, &mut rng);
+        let refs = common::references(&mut rng);
+        let stance = if trial % 2 == 0 { Stance::Left } else { Stance::Right };
+        let input = common::input(&q, &v, &refs, 2 * (trial % 2), stance, 0.0, None);
+        probe.reset();
+        if !probe.update(&cassie, &mut data, &input).status.is_usable() {
+            continue;
+        }
+        // With wide limits the optimum is the friction-only one; x̄ is the unconstrained one.
+        let (xbar, xf) = (probe.qp_shift(stance).to_vec(), probe.qp_primal(stance).to_vec());
+        let Some(k) = (0..10).find(|&k| xf[k].abs() > xbar[k].abs() + 1.0) else { continue };
+        let mut limits = vec![1e4; 10];
+        limits[k] = 0.5 * (xf[k].abs() + xbar[k].abs());
+        let settings = OscSettings { torque_limits: limits.clone(), ..OscSettings::default() };
+        let mut screening = common::osc(&cassie, OscSettings { screen_constraints: true, ..settings.clone() });
+        let mut full = common::osc(&cassie, OscSettings { screen_constraints: false, ..settings });
+        let a = screening.update(&cassie, &mut data, &input);
+        let b = full.update(&cassie, &mut data, &input);
+        assert!(a.status.is_usable() && b.status.is_usable());
+        assert_eq!(screening.solve_path(stance), SolvePath::WithoutInputLimitsThenFull, "trial {trial}");
+        let (xa, xb) = (screening.qp_primal(stance), full.qp_primal(stance));
+        let scale = 1.0 + xb.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let diff = xa.iter().zip(xb).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+        assert!(diff < 2e-5 * scale, "trial {trial}: |Δx| = {diff:e}");
+        assert!(xa[k].abs() <= limits[k] * (1.0 + 1e-6), "trial {trial}: |u_{k}| = {} > {}", xa[k].abs(), limits[k]);
+        built += 1;
+        if built == 5 {
+            break;
+        }
+    }
+    assert_eq!(built, 5, "could not build five cases");
+}
