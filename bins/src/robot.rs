@@ -435,3 +435,10 @@ impl Robot {
         self.t
     }
 }
+
+impl Robot {
+    /// The controller (its last tick's record says how the QP was solved).
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+}

@@ -60,23 +60,27 @@ fn steady_state_loop_allocates_only_in_clarabel() {
     let mut odd = Vec::with_capacity(1000);
     alloc_counter::reset();
     alloc_counter::arm();
+    let mut solver_calls = 0;
     for k in 0..1000 {
         let (c0, t0) = (alloc_counter::count(), robot.counters.controller_ticks);
         step(&mut robot, &mut stats);
         let (c1, t1) = (alloc_counter::count(), robot.counters.controller_ticks);
-        if c1 - c0 > (t1 - t0) as usize {
-            odd.push((k, c1 - c0, t1 - t0));
+        // Constraint screening makes 0, 1 or 2 solver calls per controller tick.
+        let calls = if t1 > t0 { robot.controller().record().qp_path_solver_calls() } else { 0 };
+        solver_calls += calls;
+        if c1 - c0 != calls {
+            odd.push((k, c1 - c0, calls));
         }
     }
     alloc_counter::disarm();
-    eprintln!("packets with more allocations than QP solves: {odd:?}");
+    eprintln!("packets whose allocations differ from their QP solver calls: {odd:?}");
     let n = alloc_counter::count();
     let ticks = robot.counters.controller_ticks - ticks0;
     assert_eq!(robot.counters.packets, 3000);
     assert!(ticks >= 490, "controller ticks {ticks}");
     assert!(
-        odd.is_empty() && n <= ticks as usize,
-        "{n} allocations over 1000 packets and {ticks} controller ticks (allowed: one per QP solve)"
+        odd.is_empty() && n == solver_calls,
+        "{n} allocations over 1000 packets, {ticks} controller ticks and {solver_calls} QP solver calls (allowed: one per solver call)"
     );
     assert!(robot.supervisor.damping().is_none(), "{:?}", robot.supervisor.damping());
     drop(robot);

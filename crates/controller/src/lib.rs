@@ -57,8 +57,10 @@ pub struct StepInfo {
     pub status: QpStatus,
     /// Which command was sent.
     pub command: osc::Command,
-    /// QP iterations.
+    /// QP iterations (summed over solver calls).
     pub iterations: u32,
+    /// How the QP was solved (constraint screening).
+    pub qp_path: osc::SolvePath,
 }
 
 /// The running controller. See the crate docs.
@@ -169,6 +171,11 @@ impl Controller {
     pub fn osc(&self) -> &Osc {
         &self.osc
     }
+    /// The references of the last tick, in `osc::cassie_objectives::index` order (with the
+    /// record's q, v, mode, α and impact foot they are the last OSC input).
+    pub fn references(&self) -> &[Reference] {
+        &self.references
+    }
     /// Everything about the last tick, for logs.
     pub fn record(&self) -> &TickRecord {
         &self.record
@@ -206,7 +213,8 @@ impl Controller {
         let status = if ok.is_some() { out.status } else { QpStatus::NanInput };
         let mut u = [0.0; 10];
         u.copy_from_slice(out.u.as_slice());
-        let info = StepInfo { mode, alpha, status, command: out.command, iterations: out.iterations };
+        let qp_path = self.osc.solve_path(stance);
+        let info = StepInfo { mode, alpha, status, command: out.command, iterations: out.iterations, qp_path };
         self.record.fill(t, q, v, &self.filter.output(), &info, impact_foot, &u, solve_time, &self.osc, &self.references);
         (u, info)
     }

@@ -34,7 +34,8 @@ const SCHEMA: &str = r#"{
     "u": {"type": "array", "items": {"type": "number"}, "description": "motor torques (N m), motor order"},
     "qp_status": {"type": "integer", "description": "0 solved, 1 almost, 2 max iter, 3 infeasible, 4 numerical, 5 NaN input"},
     "command_kind": {"type": "integer", "description": "0 QP, 1 decaying last good, 2 damping"},
-    "iterations": {"type": "integer"},
+    "iterations": {"type": "integer", "description": "QP solver iterations (summed over solver calls)"},
+    "qp_path": {"type": "integer", "description": "0 unconstrained optimum (no solver call), 1 without input limits, 2 full, 3 without limits then full"},
     "solve_time": {"type": "number", "description": "OSC update wall time (s)"},
     "objectives": {"type": "object", "additionalProperties": {
       "type": "object",
@@ -72,6 +73,7 @@ impl LogRecord for TickRecord {
             .u64("qp_status", u64::from(self.qp_status))
             .u64("command_kind", u64::from(self.command_kind))
             .u64("iterations", u64::from(self.iterations))
+            .u64("qp_path", u64::from(self.qp_path))
             .f64("solve_time", self.solve_time);
         o.end();
         // Re-open the object to append the nested objectives (JsonObject writes flat objects).

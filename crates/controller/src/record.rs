@@ -50,8 +50,11 @@ pub struct TickRecord {
     pub qp_status: u8,
     /// Command kind: 0 QP, 1 decaying last good, 2 damping.
     pub command_kind: u8,
-    /// QP iterations.
+    /// QP iterations (summed over solver calls).
     pub iterations: u32,
+    /// How the QP was solved (`osc::SolvePath::code`): 0 unconstrained optimum (no solver
+    /// call), 1 without the input limits, 2 full problem, 3 without the limits then full.
+    pub qp_path: u8,
     /// Wall time of the OSC update (s).
     pub solve_time: f64,
     /// Per objective, in `osc::cassie_objectives::index` order.
@@ -72,8 +75,20 @@ impl Default for TickRecord {
             qp_status: 0,
             command_kind: 0,
             iterations: 0,
+            qp_path: 2,
             solve_time: 0.0,
             objectives: [ObjectiveRecord::default(); osc::cassie_objectives::index::COUNT],
+        }
+    }
+}
+
+impl TickRecord {
+    /// Clarabel solves this tick made (from `qp_path`: 0, 1 or 2).
+    pub fn qp_path_solver_calls(&self) -> usize {
+        match self.qp_path {
+            0 => 0,
+            3 => 2,
+            _ => 1,
         }
     }
 }
@@ -123,6 +138,7 @@ impl TickRecord {
             osc::Command::Damping => 2,
         };
         self.iterations = info.iterations;
+        self.qp_path = info.qp_path.code();
         self.solve_time = solve_time;
         for (k, (rep, r)) in osc.reports().iter().zip(refs).enumerate().take(self.objectives.len()) {
             let o = &mut self.objectives[k];

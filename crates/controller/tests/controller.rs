@@ -89,10 +89,14 @@ fn a_tick_allocates_only_inside_clarabel() {
     let n = 1000;
     alloc_counter::reset();
     alloc_counter::arm();
+    let mut solver_calls = 0;
     for k in 900..900 + n {
-        c.step(k as f64 * 1e-3, &q, &v, Command { vx: 0.5, vy: 0.0, yaw_rate: 0.1 }, Some([k % 300 < 150, k % 300 >= 150]));
+        let (_, info) = c.step(k as f64 * 1e-3, &q, &v, Command { vx: 0.5, vy: 0.0, yaw_rate: 0.1 }, Some([k % 300 < 150, k % 300 >= 150]));
+        solver_calls += info.qp_path.solver_calls() as usize;
     }
     alloc_counter::disarm();
-    // Clarabel 0.11.1's solve() allocates exactly once per call (its timers; docs/benchmarks.md).
-    assert_eq!(alloc_counter::count(), n);
+    // Clarabel 0.11.1's solve() allocates exactly once per call (its timers; docs/benchmarks.md);
+    // constraint screening skips the solver on some ticks.
+    assert!(solver_calls > 0, "the solver was never called");
+    assert_eq!(alloc_counter::count(), solver_calls);
 }

@@ -4,8 +4,8 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use dynamics::{
-    Cassie, Data, compute_all_terms, crba, distance_constraints, forward_kinematics_vel, frame_jacobian, nonlinear_effects, point_jacobian,
-    point_jdot_v,
+    Cassie, Data, compute_all_terms, crba, distance_constraints, forward_kinematics_vel, frame_jacobian, mass_matrix_inverse,
+    nonlinear_effects, point_jacobian, point_jdot_v,
 };
 use nalgebra::{SMatrix, Vector3};
 use std::hint::black_box;
@@ -53,6 +53,14 @@ fn benches(c: &mut Criterion) {
             let _ = compute_all_terms(model, &mut data, black_box(&q), black_box(&v));
             black_box(tick_jacobians(&cassie, &mut data, &mut jc, &mut jp))
         })
+    });
+    let _ = crba(model, &mut data, &q);
+    c.bench_function("mass_matrix_inverse (tree-sparse LTL, M given)", |b| {
+        b.iter(|| black_box(mass_matrix_inverse(model, black_box(&mut data)).map(|m| m[(0, 0)])))
+    });
+    let m = nalgebra::SMatrix::<f64, 22, 22>::from_iterator(data.mass_matrix.iter().copied());
+    c.bench_function("mass matrix inverse, dense (nalgebra Cholesky, for comparison)", |b| {
+        b.iter(|| black_box(nalgebra::Cholesky::new(black_box(m)).map(|c| c.inverse()[(0, 0)])))
     });
 }
 

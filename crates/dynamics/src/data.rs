@@ -45,6 +45,13 @@ pub struct Data {
     pub(crate) force: Vec<Force>,
     /// Joint-space mass matrix M(q), armature included (dim nv × nv).
     pub mass_matrix: DMatrix<f64>,
+    /// M⁻¹(q), from [`mass_matrix_inverse`](crate::minverse::mass_matrix_inverse) (dim nv × nv).
+    pub mass_matrix_inverse: DMatrix<f64>,
+    /// Scratch: the tree-sparse factor L of M = LᵀL, and L⁻¹ (dim nv × nv each).
+    pub(crate) factor: DMatrix<f64>,
+    pub(crate) factor_inverse: DMatrix<f64>,
+    /// Parent dof of each velocity coordinate (`usize::MAX` for the root) (dim nv).
+    pub(crate) dof_parent: Vec<usize>,
     /// Bias forces h(q, v) = C(q, v) v + g(q), with M v̇ + h = τ (dim nv).
     pub nle: DVector<f64>,
     /// Generalized gravity forces g(q) (dim nv).
@@ -87,6 +94,10 @@ impl Data {
             acceleration: vec![Motion::ZERO; nb],
             force: vec![Force::ZERO; nb],
             mass_matrix: DMatrix::zeros(nv, nv),
+            mass_matrix_inverse: DMatrix::zeros(nv, nv),
+            factor: DMatrix::zeros(nv, nv),
+            factor_inverse: DMatrix::zeros(nv, nv),
+            dof_parent: crate::minverse::dof_parents(model),
             nle: DVector::zeros(nv),
             gravity_torque: DVector::zeros(nv),
             tau: DVector::zeros(nv),

@@ -157,6 +157,12 @@ pub enum StateError {
         /// How many there are.
         len: usize,
     },
+    /// The mass matrix has a non-positive (or NaN) pivot in its factorisation.
+    #[error("the mass matrix is not positive definite (pivot of dof {dof})")]
+    NotPositiveDefinite {
+        /// The velocity coordinate whose pivot failed.
+        dof: usize,
+    },
     /// A distance constraint's two points coincide, so its direction is undefined.
     #[error("distance constraint {index} has coincident points")]
     DegenerateConstraint {

@@ -2,8 +2,8 @@
 mod common;
 
 use dynamics::{
-    Data, compute_all_terms, crba, distance_constraints, frame_jacobian, gravity, nonlinear_effects, passive_forces, point_jacobian,
-    point_jdot_v, rnea,
+    Data, compute_all_terms, crba, distance_constraints, frame_jacobian, gravity, mass_matrix_inverse, nonlinear_effects, passive_forces,
+    point_jacobian, point_jdot_v, rnea,
 };
 use nalgebra::SMatrix;
 
@@ -31,6 +31,7 @@ fn no_algorithm_allocates() {
         sink += rnea(model, &mut data, q, v, &a).map(|h| h[0]).unwrap_or(0.0);
         sink += passive_forces(model, &mut data, q, v).map(|h| h[7]).unwrap_or(0.0);
         if compute_all_terms(model, &mut data, q, v).is_ok() {
+            sink += mass_matrix_inverse(model, &mut data).map(|m| m[(0, 0)]).unwrap_or(0.0);
             for side in &cassie.contacts {
                 for c in side {
                     let _ = point_jacobian(model, &data, c.body, &c.point, &mut j3);

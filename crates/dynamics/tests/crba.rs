@@ -70,3 +70,37 @@ fn armature_adds_exactly_to_the_diagonal() {
     // Five motor joints per leg: 2 × (0.038125 + 0.038125 + 0.09344 + 0.09344 + 0.01225).
     assert!((armature_sum - 2.0 * (0.038125 * 2.0 + 0.09344 * 2.0 + 0.01225)).abs() < 1e-12, "{armature_sum}");
 }
+
+/// The tree-sparse M⁻¹ (LTL factorisation) is the inverse: M·M⁻¹ = I and it equals a dense
+/// Cholesky inverse, on random states; a matrix that is not positive definite is refused.
+#[test]
+fn mass_matrix_inverse_is_the_inverse() {
+    use dynamics::{StateError, mass_matrix_inverse};
+    let cassie = common::cassie();
+    let model = &cassie.model;
+    let mut data = Data::new(model);
+    let mut rng = common::rng(12);
+    let n = model.nv;
+    for _ in 0..50 {
+        let (q, _) = common::random_state(model, &mut rng);
+        let m = crba(model, &mut data, &q).unwrap().clone();
+        let minv = mass_matrix_inverse(model, &mut data).unwrap().clone();
+        let eye = &m * &minv;
+        let dense = m.clone().cholesky().unwrap().inverse();
+        let scale = dense.amax();
+        for r in 0..n {
+            for c in 0..n {
+                let e = if r == c { 1.0 } else { 0.0 };
+                assert!((eye[(r, c)] - e).abs() < 1e-10, "(M M⁻¹)[{r},{c}] = {}", eye[(r, c)]);
+                assert!((minv[(r, c)] - dense[(r, c)]).abs() < 1e-11 * scale, "M⁻¹[{r},{c}] {} vs {}", minv[(r, c)], dense[(r, c)]);
+            }
+        }
+        // An exactly symmetric result.
+        assert_eq!(minv, minv.transpose());
+    }
+    // A zeroed diagonal entry: not positive definite.
+    data.mass_matrix[(20, 20)] = -1.0;
+    assert!(matches!(mass_matrix_inverse(model, &mut data), Err(StateError::NotPositiveDefinite { dof: 20 })));
+    data.mass_matrix[(20, 20)] = f64::NAN;
+    assert!(matches!(mass_matrix_inverse(model, &mut data), Err(StateError::NotPositiveDefinite { .. })));
+}

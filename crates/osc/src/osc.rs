@@ -11,7 +11,7 @@
 //! gives a QP in x alone whose optimum is the authors' (the eliminated equalities hold exactly).
 //! The holonomic rows are the four springs held rigid (as the authors do) and the two achilles rods.
 
-use dynamics::{Cassie, Data, compute_all_terms, passive_forces, point_jacobian, point_jdot_v};
+use dynamics::{Cassie, Data, compute_all_terms, mass_matrix_inverse, passive_forces, point_jacobian, point_jdot_v};
 use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, Vector3};
 
 use crate::error::{OscError, QpStatus};
@@ -311,8 +311,14 @@ impl Osc {
             return (QpStatus::NanInput, 0);
         }
         self.holonomic_rows(data);
-        let Some(chol) = Cholesky::new(self.m) else { return (QpStatus::NumericalError, 0) };
-        let minv = chol.inverse();
+        // M⁻¹ from the tree-sparse factorisation (about 3× faster than a dense Cholesky inverse).
+        let Ok(minv_d) = mass_matrix_inverse(model, data) else { return (QpStatus::NumericalError, 0) };
+        let mut minv = SMatrix::<f64, NV, NV>::zeros();
+        for c in 0..NV {
+            for r in 0..NV {
+                minv[(r, c)] = minv_d[(r, c)];
+            }
+        }
         let minv_jht = minv * self.jh.transpose();
         let Some(s_chol) = Cholesky::new(self.jh * minv_jht) else { return (QpStatus::NumericalError, 0) };
         let s_inv = s_chol.inverse();

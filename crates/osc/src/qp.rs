@@ -267,14 +267,21 @@ impl ModeProblem {
         let p = dense_upper(nx, p_values.clone());
         let q_values = vec![0.0; nx];
         let settings = solver_settings(s)?;
-        let solver = DefaultSolver::new(&p, &q_values, &a, &b, &cones, settings.clone()).map_err(|e| OscError::Solver(e.to_string()))?;
+        let mut solver =
+            DefaultSolver::new(&p, &q_values, &a, &b, &cones, settings.clone()).map_err(|e| OscError::Solver(e.to_string()))?;
         // Stance modes also get the problem without the input box (screening, see `solve`).
-        let relaxed = if nx > NU && s.screen_constraints {
+        let mut relaxed = if nx > NU && s.screen_constraints {
             let (a_r, b_r, cones_r) = constraints(stance, s, false);
             Some(DefaultSolver::new(&p, &q_values, &a_r, &b_r, &cones_r, settings).map_err(|e| OscError::Solver(e.to_string()))?)
         } else {
             None
         };
+        // One solve of each at set-up: a solver's first solve allocates more than the later ones
+        // (its timer maps), and that belongs to start-up, not to the control loop.
+        solver.solve();
+        if let Some(r) = relaxed.as_mut() {
+            r.solve();
+        }
         let b_values = b.clone();
         Ok(ModeProblem {
             nx,

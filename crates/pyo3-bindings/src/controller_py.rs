@@ -119,6 +119,33 @@ impl Controller {
         record_dict(py, self.inner.record(), self.inner.osc())
     }
 
+    /// The last tick's OSC input, for replaying it (e.g. the OSC benchmark's recorded states):
+    /// q, v, mode (0 LS, 1 LF, 2 RS, 3 RF), alpha, impact_foot (−1 none) and the references,
+    /// one row per objective: y (3), ẏ (3), ÿ (3), orientation quaternion (w, x, y, z),
+    /// weight scale, gain scale.
+    fn osc_input<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = self.inner.record();
+        let d = PyDict::new(py);
+        d.set_item("q", r.q.to_vec())?;
+        d.set_item("v", r.v.to_vec())?;
+        d.set_item("mode", r.mode)?;
+        d.set_item("alpha", r.alpha)?;
+        d.set_item("impact_foot", r.impact_foot)?;
+        let refs: Vec<Vec<f64>> = self
+            .inner
+            .references()
+            .iter()
+            .map(|x| {
+                let o = x.orientation.quaternion();
+                let mut row: Vec<f64> = x.y.iter().chain(x.ydot.iter()).chain(x.yddot.iter()).copied().collect();
+                row.extend_from_slice(&[o.w, o.i, o.j, o.k, x.weight_scale, x.gain_scale]);
+                row
+            })
+            .collect();
+        d.set_item("references", refs)?;
+        Ok(d)
+    }
+
     /// Status of the last QP: "solved", "almost_solved", "max_iterations", "infeasible",
     /// "numerical_error" or "nan_input".
     fn last_status(&self) -> &'static str {
@@ -154,6 +181,7 @@ fn record_dict<'py>(py: Python<'py>, r: &TickRecord, osc: &osc::Osc) -> PyResult
     d.set_item("qp_status", r.qp_status)?;
     d.set_item("command_kind", r.command_kind)?;
     d.set_item("iterations", r.iterations)?;
+    d.set_item("qp_path", r.qp_path)?;
     d.set_item("solve_time", r.solve_time)?;
     let objs = PyDict::new(py);
     for (o, rec) in osc.objectives().iter().zip(r.objectives.iter()) {
