@@ -44,9 +44,10 @@ def solve_osqp(p_upper, q, a, b):
     solver.setup(P=sp.csc_matrix(p_upper), q=q, A=sp.csc_matrix(a), l=np.full(len(b), -np.inf), u=b,
                  eps_abs=1e-9, eps_rel=1e-9, polishing=True, max_iter=200000, verbose=False)
     res = solver.solve()
-    # OSQP (first order) reports "solved inaccurate" on the stance problems' stiff P (eigenvalues
-    # 1e-4 … 1e6) even at 1e-9; the agreement below is what is asserted.
-    assert res.info.status in ("solved", "solved inaccurate"), res.info.status
+    # OSQP (first order) reports "solved inaccurate", or runs out of iterations, on some stance
+    # problems' stiff P (eigenvalues 1e-4 … 1e6) even at 1e-9; its best iterate is still a
+    # referee for "no better point exists" (see the tests).
+    assert res.info.status in ("solved", "solved inaccurate", "maximum iterations reached"), res.info.status
     return res.x
 
 
@@ -59,6 +60,27 @@ def solve_clarabel(p_upper, q, a, b, cones):
     settings.verbose = False
     settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-10
     settings.max_iter = 400
+    solver = clarabel.DefaultSolver(sp.csc_matrix(p_upper), q, sp.csc_matrix(a), b,
+                                    [kinds[k](n) for k, n in cones], settings)
+    sol = solver.solve()
+    assert str(sol.status) in ("Solved", "AlmostSolved"), sol.status
+    return np.array(sol.x)
+
+
+def solve_clarabel_tight(p_upper, q, a, b, cones):
+    """Python Clarabel with its own equilibration off and a static regulariser of 1e-12: a
+    different path to the same optimum, for the points where the defaults stop short."""
+    import clarabel
+
+    kinds = {"zero": clarabel.ZeroConeT, "nonnegative": clarabel.NonnegativeConeT,
+             "second_order": clarabel.SecondOrderConeT}
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-12
+    settings.tol_ktratio = 1e-10
+    settings.max_iter = 400
+    settings.equilibrate_enable = False
+    settings.static_regularization_constant = 1e-12
     solver = clarabel.DefaultSolver(sp.csc_matrix(p_upper), q, sp.csc_matrix(a), b,
                                     [kinds[k](n) for k, n in cones], settings)
     sol = solver.solve()
@@ -106,9 +128,14 @@ def _cost(p_upper, q, x):
 
 
 def test_independent_solver_agrees(problems):
-    """On the exact data (shifted form), the optimum agrees to TOL relative to max(1, max |x|)."""
+    """On the exact data (shifted form), the optimum agrees to TOL relative to max(1, max |x|).
+
+    Where an independent solver disagrees by more than TOL, its point must cost more than ours
+    (it stopped short: OSQP on the stiffest stance problems, Python Clarabel on a few double-stance
+    cone points), and a second independent solver must agree with ours to TOL; at most 3 of the
+    96 problems per friction model may need that second opinion."""
     friction, probs = problems
-    worst = 0.0
+    worst, second_opinions = 0.0, []
     for p in probs:
         p_upper, a = _matrices(p)
         if friction == "pyramid":
@@ -117,11 +144,23 @@ def test_independent_solver_agrees(problems):
             y = solve_clarabel(p_upper, p["q"], a, p["b"], p["cones"])
         scale = max(1.0, np.max(np.abs(p["x"])))
         err = np.max(np.abs(y - p["y"])) / scale
+        if err > TOL:
+            ours, theirs = _cost(p_upper, p["q"], p["y"]), _cost(p_upper, p["q"], y)
+            assert theirs >= ours - 1e-9 * max(1.0, abs(theirs)), (p["stance"], "an independent point costs less", ours, theirs)
+            if friction == "pyramid":
+                y2 = solve_clarabel(p_upper, p["q"], a, p["b"], p["cones"])
+            else:
+                y2 = solve_clarabel_tight(p_upper, p["q"], a, p["b"], p["cones"])
+            err2 = np.max(np.abs(y2 - p["y"])) / scale
+            second_opinions.append((p["stance"], err, err2))
+            assert err2 < TOL, (p["stance"], err, err2)
+            err = err2
         if err > worst:
             print(f"{friction} {p['stance']}: {err:.2e} (scale {scale:.1f})")
         worst = max(worst, err)
-    print(f"{friction}: worst relative disagreement {worst:.2e} over {len(probs)} problems")
+    print(f"{friction}: worst relative disagreement {worst:.2e} over {len(probs)} problems; second opinions {second_opinions}")
     assert worst < TOL
+    assert len(second_opinions) <= 3, second_opinions
 
 
 def test_unshifted_problem_has_the_same_optimum(problems):
@@ -143,6 +182,26 @@ def test_unshifted_problem_has_the_same_optimum(problems):
         slack = b_x - a @ p["x"]
         n_nonneg = sum(n for k, n in p["cones"] if k == "nonnegative")  # the first rows
         assert np.min(slack[:n_nonneg]) > -1e-6 * max(1.0, np.max(np.abs(p["x"])))
+
+
+def test_constraint_screening_returns_the_same_optimum(problems):
+    """With the OSC's constraint screening on (the shipped setting), every mode's answer equals
+    the full problem's independent optimum: the unconstrained minimiser when it is feasible, else
+    the problem without the input box, else the full one."""
+    friction, probs = problems
+    screened = [p for seed in SEEDS for p in _native.osc_problem_data(seed, friction, CASES[friction], screen_constraints=True)]
+    assert [p["stance"] for p in screened] == [p["stance"] for p in probs]
+    paths = {}
+    for full, scr in zip(probs, screened):
+        assert all(p["path"] == "full" for p in (full,))
+        paths[scr["path"]] = paths.get(scr["path"], 0) + 1
+        scale = max(1.0, np.max(np.abs(full["x"])))
+        assert np.max(np.abs(scr["x"] - full["x"])) / scale < TOL, (scr["stance"], scr["path"])
+        if scr["path"] == "unconstrained":
+            assert scr["iterations"] == 0
+            np.testing.assert_array_equal(scr["x"], scr["shift"])
+    print(f"{friction}: screening paths {paths}")
+    assert paths.get("unconstrained", 0) > 0
 
 
 def test_check_can_fail():

@@ -44,13 +44,13 @@ fn friction_of(name: &str) -> PyResult<FrictionModel> {
 }
 
 fn build(friction: FrictionModel) -> PyResult<(Cassie, Osc, Data)> {
-    build_with(friction, None)
+    build_with(friction, None, true)
 }
 
-fn build_with(friction: FrictionModel, tol: Option<f64>) -> PyResult<(Cassie, Osc, Data)> {
+fn build_with(friction: FrictionModel, tol: Option<f64>, screen_constraints: bool) -> PyResult<(Cassie, Osc, Data)> {
     let cassie = Cassie::shipped().map_err(|e| ModelError::new_err(e.to_string()))?;
     let objectives = running_objectives(&cassie).map_err(|e| SettingsError::new_err(e.to_string()))?;
-    let mut settings = OscSettings { friction, ..OscSettings::default() };
+    let mut settings = OscSettings { friction, screen_constraints, ..OscSettings::default() };
     if let Some(t) = tol {
         settings.tol_gap = t;
         settings.tol_feas = t;
@@ -140,12 +140,21 @@ fn export<'py>(py: Python<'py>, osc: &Osc, stance: Stance) -> PyResult<Bound<'py
 /// `A_indices`, `A_indptr`, `A_shape`: A in CSC; `b`; `cones`: list of (kind, dim) with kind in
 /// "zero", "nonnegative", "second_order", in row order; Clarabel's form A y + s = b, s ∈ cones,
 /// cost ½yᵀPy + qᵀy), Clarabel's solution `y`, the shift `shift` and `x` = y + shift = [u; λ_c],
-/// plus `status`, `iterations`, `u` (the command), `mode`, `alpha`. `tol` overrides the
-/// shipped `tol_gap` and `tol_feas` (1e-7).
+/// plus `status`, `iterations`, `u` (the command), `mode`, `alpha`, and `path` (how the QP was
+/// solved: "unconstrained", "without_input_limits", "full", "without_input_limits_then_full").
+/// `tol` overrides the shipped `tol_gap` and `tol_feas` (1e-7). `screen_constraints` (default
+/// False, so that every problem reaches Clarabel and the data is what it solved) turns the
+/// OSC's constraint screening on.
 #[pyfunction]
-#[pyo3(signature = (seed, friction = "pyramid", tol = None))]
-fn osc_problem_data<'py>(py: Python<'py>, seed: u64, friction: &str, tol: Option<f64>) -> PyResult<Bound<'py, PyList>> {
-    let (cassie, mut osc, mut data) = build_with(friction_of(friction)?, tol)?;
+#[pyo3(signature = (seed, friction = "pyramid", tol = None, screen_constraints = false))]
+fn osc_problem_data<'py>(
+    py: Python<'py>,
+    seed: u64,
+    friction: &str,
+    tol: Option<f64>,
+    screen_constraints: bool,
+) -> PyResult<Bound<'py, PyList>> {
+    let (cassie, mut osc, mut data) = build_with(friction_of(friction)?, tol, screen_constraints)?;
     let mut rng = SplitMix(seed);
     let out = PyList::empty(py);
     for (mode, stance, alpha, impact) in
@@ -157,6 +166,15 @@ fn osc_problem_data<'py>(py: Python<'py>, seed: u64, friction: &str, tol: Option
         let d = export(py, &osc, stance)?;
         d.set_item("status", format!("{:?}", res.status))?;
         d.set_item("iterations", res.iterations)?;
+        d.set_item(
+            "path",
+            match osc.solve_path(stance) {
+                osc::SolvePath::Unconstrained => "unconstrained",
+                osc::SolvePath::WithoutInputLimits => "without_input_limits",
+                osc::SolvePath::Full => "full",
+                osc::SolvePath::WithoutInputLimitsThenFull => "without_input_limits_then_full",
+            },
+        )?;
         d.set_item("u", arr(py, res.u.as_slice()))?;
         d.set_item("mode", mode)?;
         d.set_item("alpha", alpha)?;
