@@ -4,7 +4,9 @@
 //! Data flow: `estimator` (state) → `fsm` (mode, α, references) → **osc** (torques) → motors.
 //! - [`objective`]: the tracking objectives (translational, rotational, joint, distance/SLIP).
 //! - [`projection`]: the impact-invariant projection of the velocity error.
-//! - [`qp`]: one fixed-structure Clarabel problem per contact mode, updated in place.
+//! - [`qp`]: one fixed-structure Clarabel problem per contact mode, updated in place, with exact
+//!   constraint screening ([`SolvePath`]: no solver call when the unconstrained optimum is
+//!   feasible).
 //! - [`osc`]: condensation of the authors' QP and the per-tick update with its fallback.
 #![warn(missing_docs)]
 
