@@ -199,7 +199,7 @@
     <parent link="tarsus_left"/>
     <child link="toe_left"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.8" upper="0" effort="45" velocity="11.51916"/>
+    <limit lower="-2.443461" upper="-0.523599" effort="45" velocity="11.51916"/>
     <dynamics damping="1" friction="0"/>
   </joint>
   <joint name="knee_spring_left_fixed" type="fixed">
@@ -268,7 +268,7 @@
     <parent link="tarsus_right"/>
     <child link="toe_right"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.8" upper="0" effort="45" velocity="11.51916"/>
+    <limit lower="-2.443461" upper="-0.523599" effort="45" velocity="11.51916"/>
     <dynamics damping="1" friction="0"/>
   </joint>
   <joint name="knee_spring_right_fixed" type="fixed">

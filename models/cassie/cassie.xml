@@ -60,7 +60,7 @@
                   </body>
                   <body name="toe_left" pos="0.408 -0.04 0" quat="1 0 0 0">
                     <inertial pos="0.0360544841469552 0.010358590840463 0.00478209360845496" mass="0.3974" fullinertia="0.000363305253308988 0.000412890026807368 0.000755345472080121 3.02761992488777e-05 -3.85141868291897e-05 2.04334180275793e-05"/>
-                    <joint name="toe_left" type="hinge" axis="0 0 1" range="-2.8 0" damping="1" stiffness="0" springref="0" armature="0.01225"/>
+                    <joint name="toe_left" type="hinge" axis="0 0 1" range="-2.443461 -0.523599" damping="1" stiffness="0" springref="0" armature="0.01225"/>
                     <geom type="capsule" fromto="-0.0521215612708387 0.104334261232936 0 0.0815784387291613 -0.00766573876706374 0" size="0.01"/>
                     <geom name="foot_left" class="foot" type="capsule" fromto="-0.0521215612708387 0.104334261232936 0 0.0815784387291613 -0.00766573876706374 0" size="0.01"/>
                     <site name="toe_front_left" pos="-0.0457 0.112 0" size="0.005"/>
@@ -112,7 +112,7 @@
                   </body>
                   <body name="toe_right" pos="0.408 -0.04 0" quat="1 0 0 0">
                     <inertial pos="0.0360544841469552 0.010358590840463 -0.00478209360845496" mass="0.3974" fullinertia="0.000363305253308988 0.000412890026807368 0.000755345472080121 3.02761992488777e-05 3.85141868291897e-05 -2.04334180275793e-05"/>
-                    <joint name="toe_right" type="hinge" axis="0 0 1" range="-2.8 0" damping="1" stiffness="0" springref="0" armature="0.01225"/>
+                    <joint name="toe_right" type="hinge" axis="0 0 1" range="-2.443461 -0.523599" damping="1" stiffness="0" springref="0" armature="0.01225"/>
                     <geom type="capsule" fromto="-0.0521215612708387 0.104334261232936 0 0.0815784387291613 -0.00766573876706374 0" size="0.01"/>
                     <geom name="foot_right" class="foot" type="capsule" fromto="-0.0521215612708387 0.104334261232936 0 0.0815784387291613 -0.00766573876706374 0" size="0.01"/>
                     <site name="toe_front_right" pos="-0.0457 0.112 0" size="0.005"/>
