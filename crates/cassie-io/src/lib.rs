@@ -9,7 +9,7 @@ pub mod types;
 pub mod validate;
 pub mod wire;
 
-pub use model::{Imu, JointState, TorqueError};
+pub use model::{Imu, JointOffsetError, JointOffsets, JointState, TorqueError};
 pub use seq::{HeaderInfo, HeaderState, PacketHeader, SeqStatus};
 pub use transport::mock::{MockController, MockRobot};
 pub use transport::shm::{RobotInMsg, RobotOutMsg, ShmController, ShmRobot, ShmSettings};

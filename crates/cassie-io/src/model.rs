@@ -10,7 +10,8 @@
 //! Signs and offsets (spec §4): Agility reports every angle joint side with MuJoCo's qpos zeros and
 //! signs, for both legs (the legs share joint axes, so a mirrored pose flips hip roll and yaw), so
 //! the mapping is the identity: no sign flip, no offset, no gear ratio. Per-robot calibration
-//! offsets (DAIR's `joint_offset_yaml`) are applied with [`CassieOut::joint_state_with_offsets`].
+//! offsets (DAIR's `joint_offset_yaml`; the robot binary's `config/robot.toml`) are a validated
+//! [`JointOffsets`], applied by [`CassieOut::joint_state_with_offsets`]: q = measured + offset.
 //! **The heel spring is not measured**: its slot is 0 here, flagged by [`MEASURED`]; the estimator
 //! solves it from the four-bar (or reads it in simulation).
 
@@ -67,6 +68,118 @@ pub const MEASURED: [bool; NUM_JOINTS] = {
 /// IMU (VectorNav) position in the pelvis frame (m); its axes are the pelvis axes.
 pub const IMU_POSITION_IN_PELVIS: [f64; 3] = [0.03155, 0.0, -0.07996];
 
+/// Model joint names in model order (the names of `cassie.urdf` / `cassie.xml`).
+pub const JOINT_NAMES: [&str; NUM_JOINTS] = [
+    "hip_roll_left",
+    "hip_yaw_left",
+    "hip_pitch_left",
+    "knee_left",
+    "knee_joint_left",
+    "ankle_joint_left",
+    "ankle_spring_joint_left",
+    "toe_left",
+    "hip_roll_right",
+    "hip_yaw_right",
+    "hip_pitch_right",
+    "knee_right",
+    "knee_joint_right",
+    "ankle_joint_right",
+    "ankle_spring_joint_right",
+    "toe_right",
+];
+
+/// Largest accepted |calibration offset| (rad), ≈ 17°: an encoder re-mounted by a tooth or two
+/// is a few degrees; anything near this is a wrong unit (degrees) or a wrong joint.
+pub const MAX_JOINT_OFFSET: f64 = 0.3;
+
+/// Per-robot encoder calibration offsets (rad), model order: the model angle is the measured
+/// angle plus the offset. Built only through [`JointOffsets::new`] (validated) or
+/// [`JointOffsets::ZERO`] (the default: no correction).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointOffsets([f64; NUM_JOINTS]);
+
+/// Why offsets were refused by [`JointOffsets::new`]. Joints are named as in [`JOINT_NAMES`].
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum JointOffsetError {
+    /// Not one value per model joint.
+    #[error("expected {expected} joint offsets (model order, hip_roll_left … toe_right), got {got}")]
+    WrongLength {
+        /// [`NUM_JOINTS`].
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
+    /// An offset is NaN or ±inf.
+    #[error("joint offset of {joint} is not finite ({value})")]
+    NonFinite {
+        /// The joint.
+        joint: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// |offset| above [`MAX_JOINT_OFFSET`].
+    #[error("joint offset of {joint} = {value} rad exceeds ±{max} rad (degrees given as radians?)")]
+    TooLarge {
+        /// The joint.
+        joint: &'static str,
+        /// Its value (rad).
+        value: f64,
+        /// The bound (rad).
+        max: f64,
+    },
+    /// A non-zero offset on a joint the robot does not measure (the heel springs).
+    #[error("joint offset of {joint} = {value} rad: the robot does not measure that joint (must be 0)")]
+    Unmeasured {
+        /// The joint.
+        joint: &'static str,
+        /// Its value (rad).
+        value: f64,
+    },
+}
+
+impl JointOffsets {
+    /// No correction.
+    pub const ZERO: Self = Self([0.0; NUM_JOINTS]);
+
+    /// Offsets (rad) in model order: exactly [`NUM_JOINTS`] values, each finite, within
+    /// ±[`MAX_JOINT_OFFSET`], and 0 on the unmeasured heel springs.
+    ///
+    /// ```
+    /// # use cassie_io::model::*;
+    /// let mut v = [0.0; NUM_JOINTS];
+    /// v[joint::KNEE] = 0.02;
+    /// assert_eq!(JointOffsets::new(&v)?.as_array()[joint::KNEE], 0.02);
+    /// v[joint::PER_LEG + joint::TOE] = 5.0; // degrees, by mistake
+    /// assert!(matches!(JointOffsets::new(&v), Err(JointOffsetError::TooLarge { joint: "toe_right", .. })));
+    /// # Ok::<(), JointOffsetError>(())
+    /// ```
+    pub fn new(values: &[f64]) -> Result<Self, JointOffsetError> {
+        if values.len() != NUM_JOINTS {
+            return Err(JointOffsetError::WrongLength { expected: NUM_JOINTS, got: values.len() });
+        }
+        let mut out = [0.0; NUM_JOINTS];
+        for (i, (&value, slot)) in values.iter().zip(out.iter_mut()).enumerate() {
+            let joint = JOINT_NAMES[i];
+            if !value.is_finite() {
+                return Err(JointOffsetError::NonFinite { joint, value });
+            }
+            if value.abs() > MAX_JOINT_OFFSET {
+                return Err(JointOffsetError::TooLarge { joint, value, max: MAX_JOINT_OFFSET });
+            }
+            if !MEASURED[i] && value != 0.0 {
+                return Err(JointOffsetError::Unmeasured { joint, value });
+            }
+            *slot = value;
+        }
+        Ok(Self(out))
+    }
+
+    /// The offsets (rad), model order.
+    pub fn as_array(&self) -> &[f64; NUM_JOINTS] {
+        &self.0
+    }
+}
+
 /// Joint-side torque limit of motor `i` (motor order).
 pub fn torque_limit(i: usize) -> f64 {
     TORQUE_LIMIT[i % 5]
@@ -114,11 +227,20 @@ impl CassieOut {
         js
     }
 
-    /// [`CassieOut::joint_state`] plus per-joint calibration offsets (rad), model order.
-    pub fn joint_state_with_offsets(&self, offsets: &[f64; NUM_JOINTS]) -> JointState {
+    /// [`CassieOut::joint_state`] with per-robot calibration: position = measured + offset (rad),
+    /// model order; velocities unchanged. With [`JointOffsets::ZERO`] it equals `joint_state()`.
+    pub fn joint_state_with_offsets(&self, offsets: &JointOffsets) -> JointState {
         let mut js = self.joint_state();
-        js.position.iter_mut().zip(offsets).for_each(|(p, o)| *p += o);
+        js.position.iter_mut().zip(offsets.as_array()).for_each(|(p, o)| *p += o);
         js
+    }
+
+    /// Inverse of [`CassieOut::joint_state_with_offsets`] for simulators playing a miscalibrated
+    /// robot: writes `js` (model angles) as the encoders would read them (model − offset).
+    pub fn set_joint_state_with_offsets(&mut self, js: &JointState, offsets: &JointOffsets) {
+        let mut raw = *js;
+        raw.position.iter_mut().zip(offsets.as_array()).for_each(|(p, o)| *p -= o);
+        self.set_joint_state(&raw);
     }
 
     /// Writes the 16 joint entries of q (`q[7..23]`) and v (`v[6..22]`); the floating base is

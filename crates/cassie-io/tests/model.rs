@@ -55,8 +55,83 @@ fn qv_joint_entries_and_offsets() {
     assert_eq!(q[7 + joint::HEEL_SPRING], 7.0, "heel spring left to the estimator");
     let mut off = [0.0; 16];
     off[joint::KNEE] = 0.01;
-    let js = o.joint_state_with_offsets(&off);
+    let js = o.joint_state_with_offsets(&JointOffsets::new(&off).unwrap());
     assert_eq!(js.position[joint::KNEE], o.left_leg.knee_drive.position + 0.01);
+    assert_eq!(o.joint_state_with_offsets(&JointOffsets::ZERO), o.joint_state());
+}
+
+/// Offsets that are multiples of 2⁻¹² on angles that are too: every sum below is exact in f64.
+fn exact_offsets() -> [f64; 16] {
+    let mut off = [0.0; 16];
+    for (i, o) in off.iter_mut().enumerate().filter(|(i, _)| model::MEASURED[*i]) {
+        *o = (i as f64 - 7.5) * 25.0 / 4096.0; // −0.046 … +0.046 rad, a different one per joint
+    }
+    off
+}
+
+#[test]
+fn an_offset_shifts_q_by_exactly_that_amount() {
+    let off = exact_offsets();
+    let offsets = JointOffsets::new(&off).unwrap();
+    let o = sample_out();
+    let raw = o.joint_state();
+    let js = o.joint_state_with_offsets(&offsets);
+    for i in 0..16 {
+        assert_eq!(js.position[i] - raw.position[i], off[i], "{}", model::JOINT_NAMES[i]);
+        assert_eq!(js.velocity[i], raw.velocity[i], "velocities are not offset");
+    }
+    // One joint at a time: only that joint moves.
+    for i in (0..16).filter(|&i| model::MEASURED[i]) {
+        let mut one = [0.0; 16];
+        one[i] = 0.25;
+        let js = o.joint_state_with_offsets(&JointOffsets::new(&one).unwrap());
+        for k in 0..16 {
+            assert_eq!(js.position[k] - raw.position[k], if k == i { 0.25 } else { 0.0 }, "offset {i}, joint {k}");
+        }
+    }
+}
+
+#[test]
+fn offsets_round_trip_exactly_through_the_codec() {
+    let offsets = JointOffsets::new(&exact_offsets()).unwrap();
+    // Model angles on a 2⁻¹² grid (exact in f32 too), inside the encoders' ranges.
+    let mut js = JointState::default();
+    let stand = [0.0, 0.0, 0.5, -1.25, 0.0625, 1.5, 0.0, -1.625];
+    for leg in 0..2 {
+        for k in 0..8 {
+            js.position[leg * 8 + k] = stand[k] + (k as f64) / 4096.0;
+            js.velocity[leg * 8 + k] = 0.5 - k as f64 / 8.0;
+        }
+    }
+    for i in (0..16).filter(|&i| !model::MEASURED[i]) {
+        js.position[i] = 0.0;
+        js.velocity[i] = 0.0;
+    }
+    let mut o = CassieOut::sim_default();
+    o.set_joint_state_with_offsets(&js, &offsets);
+    let bytes = o.encode();
+    let back = CassieOut::decode(&bytes).unwrap();
+    assert_eq!(back.encode(), bytes, "the wire struct itself is untouched by offsets");
+    assert_eq!(back.joint_state_with_offsets(&offsets), js, "model angles survive encoder → wire → model");
+    assert_ne!(back.joint_state(), js, "and the raw encoder values differ by the offsets");
+}
+
+#[test]
+fn offsets_are_validated_naming_the_joint() {
+    assert_eq!(JointOffsets::new(&[0.0; 15]), Err(JointOffsetError::WrongLength { expected: 16, got: 15 }));
+    assert_eq!(JointOffsets::new(&[0.0; 17]), Err(JointOffsetError::WrongLength { expected: 16, got: 17 }));
+    let at = |i: usize, v: f64| {
+        let mut a = [0.0; 16];
+        a[i] = v;
+        JointOffsets::new(&a)
+    };
+    assert!(matches!(at(3, f64::NAN), Err(JointOffsetError::NonFinite { joint: "knee_left", .. })));
+    assert!(matches!(at(15, f64::INFINITY), Err(JointOffsetError::NonFinite { joint: "toe_right", .. })));
+    assert!(matches!(at(9, -0.31), Err(JointOffsetError::TooLarge { joint: "hip_yaw_right", value, .. }) if value == -0.31));
+    assert!(matches!(at(6, 0.01), Err(JointOffsetError::Unmeasured { joint: "ankle_spring_joint_left", .. })));
+    assert!(at(9, -0.3).is_ok(), "the bound itself is accepted");
+    let e = at(5, 20.0).unwrap_err().to_string();
+    assert!(e.contains("ankle_joint_left") && e.contains("20"), "{e}");
 }
 
 #[test]
