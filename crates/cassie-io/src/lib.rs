@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
+pub mod command;
 pub mod diagnostic;
 pub mod model;
 pub mod seq;
@@ -9,8 +10,10 @@ pub mod types;
 pub mod validate;
 pub mod wire;
 
+pub use command::{CommandError, CommandField, CommandLimits, CommandLimitsError, CommandMsg, validate_command};
 pub use model::{Imu, JointOffsetError, JointOffsets, JointState, TorqueError};
 pub use seq::{HeaderInfo, HeaderState, PacketHeader, SeqStatus};
+pub use transport::command::{CommandPublisher, CommandReceiver, CommandSender, CommandStats, CommandSubscriber};
 pub use transport::mock::{MockController, MockRobot};
 pub use transport::shm::{RobotInMsg, RobotOutMsg, ShmController, ShmRobot, ShmSettings};
 pub use transport::udp::{UdpController, UdpRobot, UdpSettings};

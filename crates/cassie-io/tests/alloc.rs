@@ -134,3 +134,50 @@ fn shm_allocations_per_operation() {
     let send_in = count(&mut || c.send_user_in(&u).unwrap());
     eprintln!("per 100: send_out {send_out:?}, send_out+recv_out {recv_out:?}, empty recv {recv_empty:?}, send_user_in {send_in:?}");
 }
+
+/// The command service: receiving (what the robot binary does each packet) allocates nothing,
+/// whether a command is waiting or not; sending allocates as robot-out's send does (iceoryx2's
+/// loan). Pinned so a change in iceoryx2 shows.
+#[test]
+fn shm_command_receive_does_not_allocate() {
+    let _g = serial();
+    let s = ShmSettings::with_prefix(format!("cassie_io_test/{}/alloc_cmd", std::process::id()));
+    let mut r = CommandSubscriber::new(&s, CommandLimits::default()).unwrap();
+    let mut p = CommandPublisher::new(&s).unwrap();
+    let c = CommandMsg::velocity(1, 1.0, 0.0, 0.0);
+    for _ in 0..10 {
+        p.send_command(&c).unwrap();
+        while r.recv_command().unwrap().is_none() {}
+    }
+    let (mut recv_n, mut recv_bytes, mut got) = (0, 0, 0);
+    let (mut send_n, mut send_bytes) = (0, 0);
+    for k in 0..N {
+        alloc_counter::reset();
+        alloc_counter::arm();
+        p.send_command(&CommandMsg::velocity(k as u64 + 2, 1.0, 0.0, 0.0)).unwrap();
+        alloc_counter::disarm();
+        send_n += alloc_counter::count();
+        send_bytes += alloc_counter::bytes();
+        alloc_counter::reset();
+        alloc_counter::arm();
+        let mut spins = 0;
+        loop {
+            if r.recv_command().unwrap().is_some() {
+                got += 1;
+                break;
+            }
+            spins += 1;
+            if spins > 1_000_000 {
+                break;
+            }
+        }
+        assert!(r.recv_command().unwrap().is_none()); // an empty receive too
+        alloc_counter::disarm();
+        recv_n += alloc_counter::count();
+        recv_bytes += alloc_counter::bytes();
+    }
+    eprintln!("command: send {send_n} allocations ({send_bytes} B), receive {recv_n} ({recv_bytes} B) over {N}");
+    assert_eq!(got, N);
+    assert_eq!((recv_n, recv_bytes), (0, 0), "receiving commands allocates nothing");
+    assert_eq!((send_n, send_bytes), (N, 48 * N), "one 48-byte allocation per send (iceoryx2 loan)");
+}

@@ -3,6 +3,7 @@
 //! - [`ControllerTransport`]: the controller's end (receives `cassie_out_t`, sends
 //!   `cassie_user_in_t`).
 //! - [`RobotTransport`]: the mirror, for the robot, a simulator bridge or a test.
+//! - [`command`]: the operator's command service ([`crate::CommandMsg`]), iceoryx2 or mock.
 //!
 //! Every implementation keeps only the **newest** message on receive (as Agility's
 //! `get_newest_packet`), runs Agility's header arithmetic ([`HeaderState`]) on it, validates the
@@ -10,6 +11,7 @@
 //! returned with [`SeqStatus::Repeated`]/[`SeqStatus::Stale`] (and counted): the caller treats it
 //! as bad data. An invalid payload is [`TransportError::Invalid`].
 
+pub mod command;
 pub mod mock;
 pub mod shm;
 pub mod udp;
@@ -76,6 +78,14 @@ pub enum TransportError {
     /// iceoryx2 could not receive a sample.
     #[error("shared memory receive failed: {0:?}")]
     ShmReceive(iceoryx2::port::ReceiveError),
+    /// An operator command failed validation ([`crate::command::validate_command`]).
+    #[error("invalid command (seq {seq}): {error}")]
+    InvalidCommand {
+        /// What was wrong.
+        error: crate::command::CommandError,
+        /// Its sequence number as received.
+        seq: u64,
+    },
 }
 
 /// Errors while setting a transport up (allocation allowed here).

@@ -69,15 +69,19 @@ impl ShmSettings {
     pub fn robot_in_name(&self) -> String {
         format!("{}/robot_in", self.prefix)
     }
+    /// Name of the operator → robot command service ([`crate::CommandMsg`]).
+    pub fn command_name(&self) -> String {
+        format!("{}/command", self.prefix)
+    }
 }
 
-fn shm_err(op: &'static str) -> impl FnOnce(&dyn core::fmt::Debug) -> SetupError {
+pub(crate) fn shm_err(op: &'static str) -> impl FnOnce(&dyn core::fmt::Debug) -> SetupError {
     move |e| SetupError::Shm { op, detail: format!("{e:?}") }
 }
 
-type Service = ipc::Service;
+pub(crate) type Service = ipc::Service;
 
-fn node() -> Result<Node<Service>, SetupError> {
+pub(crate) fn node() -> Result<Node<Service>, SetupError> {
     // Signals stay with the application (the robot binary installs its own SIGINT handling).
     NodeBuilder::new().signal_handling_mode(SignalHandlingMode::Disabled).create::<Service>().map_err(|e| shm_err("node")(&e))
 }
