@@ -1,5 +1,6 @@
 //! Command line (clap).
 
+use cassie_io::CommandLimits;
 use clap::{Parser, ValueEnum};
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -11,6 +12,43 @@ pub enum TransportKind {
     Shm,
     /// Agility's UDP protocol.
     Udp,
+}
+
+/// Where the velocity command (and the re-arm) comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum CommandSourceKind {
+    /// The radio sticks (scaled by --radio-scale); SA's rising edge re-arms.
+    Radio,
+    /// The operator command service `{shm-prefix}/command` (iceoryx2; e.g. `cassie-command`); a
+    /// re-arm command re-arms. The radio's SA still kills (STO).
+    Service,
+}
+
+/// Bounds of operator commands (shared by `cassie-control` and `cassie-command`).
+#[derive(clap::Args, Debug, Clone)]
+pub struct CommandLimitArgs {
+    /// Accepted forward speed command range (m/s): MIN MAX (must contain 0).
+    #[arg(long, num_args = 2, default_values_t = [-1.0, 2.0], allow_negative_numbers = true)]
+    pub command_vx_range: Vec<f64>,
+    /// Largest accepted |lateral speed| command (m/s).
+    #[arg(long, default_value_t = 0.5)]
+    pub command_vy_max: f64,
+    /// Largest accepted |yaw rate| command (rad/s).
+    #[arg(long, default_value_t = 1.0)]
+    pub command_yaw_rate_max: f64,
+}
+
+impl CommandLimitArgs {
+    /// The limits, checked.
+    pub fn limits(&self) -> Result<CommandLimits, String> {
+        let vx = match self.command_vx_range.as_slice() {
+            [a, b] => [*a, *b],
+            other => return Err(format!("--command-vx-range takes MIN MAX, got {other:?}")),
+        };
+        let l = CommandLimits { vx, vy_max: self.command_vy_max, yaw_rate_max: self.command_yaw_rate_max };
+        l.validate().map_err(|e| e.to_string())?;
+        Ok(l)
+    }
 }
 
 /// Cassie's running controller on the robot (or on the MuJoCo bridge): robot-out at 2 kHz in,
@@ -40,7 +78,21 @@ pub struct Args {
     /// MCAP log file (the controller's ticks, per-packet records, safety events, timing).
     #[arg(long)]
     pub log: Option<PathBuf>,
-    /// Constant sagittal speed command (m/s) instead of the radio sticks.
+    /// Per-robot settings (TOML: joint calibration offsets; "none" = zeros).
+    #[arg(long, default_value = "config/robot.toml")]
+    pub robot_config: PathBuf,
+    /// Velocity command and re-arm source.
+    #[arg(long, value_enum, default_value = "radio")]
+    pub command_source: CommandSourceKind,
+    /// With --command-source service: no valid command for this long (ms) → velocity command 0
+    /// (the controller keeps running in place; not a damping trip).
+    #[arg(long, default_value_t = 500.0)]
+    pub command_timeout_ms: f64,
+    /// Command bounds (with --command-source service).
+    #[command(flatten)]
+    pub command_limits: CommandLimitArgs,
+    /// Constant sagittal speed command (m/s) instead of the radio sticks (not with
+    /// --command-source service).
     #[arg(long)]
     pub speed: Option<f64>,
     /// Constant lateral speed (m/s), with --speed.
@@ -74,11 +126,59 @@ pub struct Args {
     #[arg(long, default_value_t = 400.0)]
     pub deadline_us: f64,
     /// Accepted margin (rad) beyond Agility's joint ranges when validating robot-out (cassie-io's
-    /// `OutLimits::position_margin`). The MuJoCo model's toe range (−2.8…0 rad) is wider than the
-    /// hardware's (−140°…−30°) and the controller uses it at push-off: use 0.4 with the bridge.
+    /// `OutLimits::position_margin`). The MuJoCo model has the hardware's ranges (the toe's
+    /// −140…−30° included), so the default also fits the bridge.
     #[arg(long, default_value_t = 0.2)]
     pub position_margin: f64,
     /// Stop after this many seconds (tests); otherwise run until SIGINT/SIGTERM.
     #[arg(long)]
     pub duration: Option<f64>,
+}
+
+/// `cassie-command`: sends operator commands to a running `cassie-control --command-source
+/// service` over `{shm-prefix}/command`. Streams the velocity command at --rate-hz until
+/// SIGINT/SIGTERM or --duration (then sends one zero-velocity command), or sends once with
+/// --once. --rearm sends a command without the request, then one with it (the edge the robot
+/// needs after a latch); --damp asks the robot to damp (latched until re-armed). Prints a JSON
+/// summary.
+#[derive(Parser, Debug, Clone)]
+#[command(name = "cassie-command", version, about, long_about = None)]
+pub struct CommandArgs {
+    /// Service-name prefix (as the robot binary's --shm-prefix).
+    #[arg(long, default_value = "cassie")]
+    pub shm_prefix: String,
+    /// Forward speed (m/s).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub speed: f64,
+    /// Lateral speed (m/s, + left).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub lateral: f64,
+    /// Yaw rate (rad/s, + counter-clockwise).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub yaw_rate: f64,
+    /// Request a re-arm (leave a latched damping).
+    #[arg(long, conflicts_with = "damp")]
+    pub rearm: bool,
+    /// Request damping (latched until re-armed).
+    #[arg(long)]
+    pub damp: bool,
+    /// Send once and exit (instead of streaming).
+    #[arg(long)]
+    pub once: bool,
+    /// Streaming rate (Hz); keep it well above 1 / the robot's --command-timeout-ms.
+    #[arg(long, default_value_t = 20.0)]
+    pub rate_hz: f64,
+    /// Stop streaming after this many seconds.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Wait this long (ms) for a robot binary to listen before giving up.
+    #[arg(long, default_value_t = 2000.0)]
+    pub wait_ms: f64,
+    /// Keep the service open this long (ms) after the last send (iceoryx2 drops unread samples
+    /// with their publisher; the robot reads commands every packet, 0.5 ms).
+    #[arg(long, default_value_t = 200.0)]
+    pub linger_ms: f64,
+    /// Command bounds checked before sending (match the robot's).
+    #[command(flatten)]
+    pub command_limits: CommandLimitArgs,
 }

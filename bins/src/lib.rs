@@ -4,13 +4,17 @@
 //! * [`robot::Robot`]: one robot-out packet → heel solve ([`heel`]) → estimator (2 kHz) →
 //!   controller (1 kHz, every second packet) → supervisor ([`safety`]) → clamp → user-in.
 //! * [`run`]: the loop over any `cassie_io::ControllerTransport` and the shutdown sequence.
+//! * [`command`]: velocity commands and requests from the operator's command service.
+//! * [`robot_config`]: the per-robot settings file (joint calibration offsets).
 //! * [`timing`]: the latency histogram; [`records`]: the MCAP channels.
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod command;
 pub mod heel;
 pub mod records;
 pub mod robot;
+pub mod robot_config;
 pub mod run;
 pub mod safety;
 pub mod timing;

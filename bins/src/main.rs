@@ -1,10 +1,12 @@
 //! `cassie-control`: the robot binary. See `cassie-control --help` and the library docs.
 
-use cassie_io::{ShmController, ShmSettings, UdpController, UdpSettings};
-use cassie_robot::cli::{Args, TransportKind};
+use cassie_io::{CommandSubscriber, JointOffsets, ShmController, ShmSettings, UdpController, UdpSettings};
+use cassie_robot::cli::{Args, CommandSourceKind, TransportKind};
+use cassie_robot::command::CommandSettings;
 use cassie_robot::robot::{CommandSource, Logs, Robot, RobotConfig};
 use cassie_robot::run::{LoopSettings, LoopStats, run};
-use cassie_robot::safety::SafetySettings;
+use cassie_robot::robot_config::RobotSettings;
+use cassie_robot::safety::{RearmSource, SafetySettings};
 use clap::Parser;
 use controller::{Controller, ControllerSettings};
 use estimator::{EstimatorSettings, StateEstimator};
@@ -33,11 +35,27 @@ fn build(args: &Args) -> Result<Robot, String> {
         restart_gap_s: args.restart_gap_ms * 1e-3,
         bad_data_limit: args.bad_data_limit,
         arm_on_connect: args.arm_on_connect,
+        rearm_source: match args.command_source {
+            CommandSourceKind::Radio => RearmSource::Radio,
+            CommandSourceKind::Service => RearmSource::Command,
+        },
         ..SafetySettings::default()
     };
-    let command = match args.speed {
-        Some(vx) => CommandSource::Constant([vx, args.lateral, args.yaw_rate]),
-        None => CommandSource::Radio([args.radio_scale[0], args.radio_scale[1], args.radio_scale[2]]),
+    let command = match (args.command_source, args.speed) {
+        (CommandSourceKind::Service, Some(_)) => return Err("--speed and --command-source service exclude each other".into()),
+        (CommandSourceKind::Service, None) => {
+            let limits = args.command_limits.limits()?;
+            if !(args.command_timeout_ms.is_finite() && args.command_timeout_ms > 0.0) {
+                return Err(format!("--command-timeout-ms must be > 0, got {}", args.command_timeout_ms));
+            }
+            CommandSource::Service(CommandSettings { limits, timeout_s: args.command_timeout_ms * 1e-3 })
+        }
+        (CommandSourceKind::Radio, Some(vx)) => CommandSource::Constant([vx, args.lateral, args.yaw_rate]),
+        (CommandSourceKind::Radio, None) => CommandSource::Radio([args.radio_scale[0], args.radio_scale[1], args.radio_scale[2]]),
+    };
+    let offsets = match Some(&args.robot_config).filter(|p| p.as_os_str() != "none") {
+        Some(p) => RobotSettings::from_file(p).map_err(|e| format!("{}: {e}", p.display()))?.joint_offsets,
+        None => JointOffsets::ZERO,
     };
     let logs = match &args.log {
         Some(path) => {
@@ -55,13 +73,21 @@ fn build(args: &Args) -> Result<Robot, String> {
         }
         None => None,
     };
-    let cfg = RobotConfig { safety, command, deadline_ns: (args.deadline_us * 1000.0) as u64 };
-    Ok(Robot::new(controller, estimator, cfg, logs))
+    let cfg = RobotConfig { safety, command, deadline_ns: (args.deadline_us * 1000.0) as u64, offsets };
+    let mut robot = Robot::new(controller, estimator, cfg, logs);
+    if let CommandSource::Service(s) = command {
+        let settings = ShmSettings::with_prefix(args.shm_prefix.clone());
+        let rx = CommandSubscriber::new(&settings, s.limits).map_err(|e| format!("command service: {e}"))?;
+        eprintln!("cassie-control: commands from {}", settings.command_name());
+        robot.set_command_receiver(Box::new(rx));
+    }
+    Ok(robot)
 }
 
 fn summary(robot: &Robot, stats: &LoopStats, link: cassie_io::LinkStats, log: Option<Result<u64, String>>) -> String {
     let s = robot.histogram.summary();
     let c = robot.counters;
+    let k = robot.commands.counters;
     let log = match log {
         None => "null".to_string(),
         Some(Ok(d)) => format!("{{\"dropped\":{d}}}"),
@@ -71,6 +97,7 @@ fn summary(robot: &Robot, stats: &LoopStats, link: cassie_io::LinkStats, log: Op
         "{{\"ended_by\":\"{}\",\"latency_us\":{{\"n\":{},\"median\":{:.2},\"p99\":{:.2},\"p999\":{:.2},\"max\":{:.2},\"deadline\":{:.0},\"deadline_misses\":{}}},\
 \"packets\":{},\"bad\":{},\"invalid\":{},\"seq_bad\":{},\"estimator_bad\":{},\"controller_ticks\":{},\"qp_fallback\":{},\"clamped\":{},\
 \"watchdog\":{},\"damping_packets\":{},\"transport_errors\":{},\"link\":{{\"received\":{},\"lost\":{},\"superseded\":{},\"invalid\":{},\"repeated\":{},\"stale\":{}}},\
+\"commands\":{{\"accepted\":{},\"rejected\":{},\"stale\":{},\"timeouts\":{},\"rearm_requests\":{},\"damp_requests\":{},\"errors\":{},\"last_rejected\":\"{}\"}},\
 \"last_invalid\":\"{}\",\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{}}}",
         stats.ended_by,
         s.n,
@@ -97,6 +124,14 @@ fn summary(robot: &Robot, stats: &LoopStats, link: cassie_io::LinkStats, log: Op
         link.invalid,
         link.repeated,
         link.stale,
+        k.accepted,
+        k.rejected,
+        k.stale,
+        k.timeouts,
+        k.rearm_requests,
+        k.damp_requests,
+        c.command_errors,
+        robot.commands.last_rejected,
         robot.last_invalid,
         robot.supervisor.damping().map_or("", |r| r.as_str()),
         robot.time(),

@@ -2,12 +2,14 @@
 //! supervisor, clamp. Allocation-free after the first packet (the estimator reset allocates a
 //! kinematics scratch once), besides the one allocation per QP solve inside Clarabel.
 
+use crate::command::{CommandLatch, CommandReject, CommandSettings, TimeoutChange};
 use crate::heel::HeelSolver;
 use crate::records::{RobotTick, SafetyEvent, Timing};
 use crate::safety::{DampReason, Mode, PacketFacts, SafetySettings, Supervisor, clamp_torques, damping_torques};
 use crate::timing::Histogram;
 use cassie_io::model::{MEASURED, MOTOR_JOINT, NUM_MOTORS};
-use cassie_io::{CassieOut, CassieUserIn, HeaderInfo, Received, SeqStatus};
+use cassie_io::transport::command::COMMAND_QUEUE;
+use cassie_io::{CassieOut, CassieUserIn, CommandReceiver, HeaderInfo, JointOffsets, Received, SeqStatus, TransportError};
 use controller::{Controller, TickRecord};
 use dynamics::{Data, forward_kinematics, point_position};
 use estimator::{EstimatorOutput, EstimatorStatus, SensorSample, StateEstimator};
@@ -27,6 +29,9 @@ pub enum CommandSource {
     Constant([f64; 3]),
     /// The radio sticks: vx = ch0 (LV)·max[0], vy = ch1 (LH)·max[1], yaw rate = ch3 (RH)·max[2].
     Radio([f64; 3]),
+    /// The operator's command service (see [`crate::command`]); commands are read from the
+    /// receiver given to [`Robot::set_command_receiver`].
+    Service(CommandSettings),
 }
 
 /// A received packet, good or not.
@@ -77,6 +82,8 @@ pub struct Counters {
     pub watchdog: u64,
     /// Packets sent while damping.
     pub damping_packets: u64,
+    /// Command-service receive errors other than invalid commands.
+    pub command_errors: u64,
 }
 
 /// Static configuration of [`Robot`].
@@ -88,6 +95,8 @@ pub struct RobotConfig {
     pub command: CommandSource,
     /// Latency deadline (ns).
     pub deadline_ns: u64,
+    /// Per-robot joint calibration offsets (rad), applied to every robot-out packet.
+    pub offsets: JointOffsets,
 }
 
 /// The robot-side control stack.
@@ -108,6 +117,9 @@ pub struct Robot {
     last_fresh: Option<Instant>,
     last_event: (Mode, Option<DampReason>),
     command: [f64; 3],
+    /// The command-service latch (used with [`CommandSource::Service`]).
+    pub commands: CommandLatch,
+    command_rx: Option<Box<dyn CommandReceiver>>,
     /// Latency histogram.
     pub histogram: Histogram,
     /// Counters.
@@ -149,6 +161,11 @@ impl Robot {
             last_fresh: None,
             last_event: (Mode::Damping, Some(DampReason::NotArmed)),
             command: [0.0; 3],
+            commands: CommandLatch::new(match cfg.command {
+                CommandSource::Service(s) => s,
+                _ => CommandSettings::default(),
+            }),
+            command_rx: None,
             histogram: Histogram::new(cfg.deadline_ns),
             counters: Counters::default(),
             logs,
@@ -164,9 +181,53 @@ impl Robot {
 
     /// Logs a safety event.
     pub fn event(&self, event: &'static str, reason: Option<DampReason>) {
+        self.event_str(event, reason.map_or("", DampReason::as_str));
+    }
+
+    /// Logs a safety event with a free-form (static) reason, e.g. a command field name.
+    fn event_str(&self, event: &'static str, reason: &'static str) {
         if let Some(l) = &self.logs {
-            l.safety.log(self.log_ns(), &SafetyEvent { t: self.t, event, reason: reason.map_or("", DampReason::as_str) });
+            l.safety.log(self.log_ns(), &SafetyEvent { t: self.t, event, reason });
         }
+    }
+
+    /// Where commands come from with [`CommandSource::Service`] (set-up; allocates the box once).
+    pub fn set_command_receiver(&mut self, rx: Box<dyn CommandReceiver>) {
+        self.command_rx = Some(rx);
+    }
+
+    /// Drains the command receiver (at most its queue depth per packet): accepted commands are
+    /// latched and their requests passed to the supervisor; rejected ones counted and logged.
+    fn poll_commands(&mut self, t_in: Instant) {
+        let Some(mut rx) = self.command_rx.take() else { return };
+        let now_s = t_in.saturating_duration_since(self.t0).as_secs_f64();
+        for _ in 0..COMMAND_QUEUE {
+            match rx.recv_command() {
+                Ok(None) => break,
+                Ok(Some(c)) => match self.commands.on_command(&c, now_s) {
+                    Ok(c) => {
+                        self.supervisor.on_command(c.rearm(), c.damp());
+                        if c.rearm() {
+                            self.event_str("command_rearm_request", "");
+                        }
+                        if c.damp() {
+                            self.event_str("command_damp_request", "");
+                        }
+                    }
+                    Err(r) => self.event_str("command_rejected", r.as_str()),
+                },
+                Err(TransportError::InvalidCommand { error, .. }) => {
+                    let r = CommandReject::Invalid(error);
+                    self.commands.on_rejected(r);
+                    self.event_str("command_rejected", r.as_str());
+                }
+                Err(_) => {
+                    self.counters.command_errors += 1;
+                    break;
+                }
+            }
+        }
+        self.command_rx = Some(rx);
     }
 
     /// Time since the last fresh packet, if any arrived.
@@ -201,9 +262,18 @@ impl Robot {
         self.initialized = true;
     }
 
-    fn command_for(&self, out: &CassieOut) -> [f64; 3] {
+    fn command_for(&mut self, out: &CassieOut, t_in: Instant) -> [f64; 3] {
         match self.cfg.command {
             CommandSource::Constant(c) => c,
+            CommandSource::Service(_) => {
+                let (v, change) = self.commands.velocity(t_in.saturating_duration_since(self.t0).as_secs_f64());
+                match change {
+                    TimeoutChange::TimedOut => self.event_str("command_timeout", ""),
+                    TimeoutChange::Resumed => self.event_str("command_resumed", ""),
+                    TimeoutChange::None => {}
+                }
+                v
+            }
             CommandSource::Radio(max) => {
                 let ch = &out.pelvis.radio.channel;
                 let s = |x: f64, m: f64| if x.is_finite() { x.clamp(-1.0, 1.0) * m } else { 0.0 };
@@ -215,6 +285,7 @@ impl Robot {
     /// Processes one packet; returns the command to publish.
     pub fn on_packet(&mut self, incoming: Incoming, t_in: Instant) -> CassieUserIn {
         self.counters.packets += 1;
+        self.poll_commands(t_in);
         let gap_s = self.since_fresh(t_in).unwrap_or(0.0);
         self.last_fresh = Some(t_in);
         let (info, out) = match incoming {
@@ -255,7 +326,7 @@ impl Robot {
             calibrated = o.is_calibrated;
             critical_code = o.messages.iter().any(|&c| (600..700).contains(&c));
             drive_fault = o.motors().iter().any(|d| d.status_word & (1 << 3) != 0);
-            let mut js = o.joint_state();
+            let mut js = o.joint_state_with_offsets(&self.cfg.offsets);
             let heel = self.heel.solve(self.controller.cassie(), &js.position, &js.velocity);
             let hj = self.heel.joint_indices();
             for k in 0..2 {
@@ -289,7 +360,7 @@ impl Robot {
             }
             good = heel.ok && est_ok;
             self.est = Some(e);
-            self.command = self.command_for(o);
+            self.command = self.command_for(o, t_in);
         }
         if !good {
             self.counters.bad += 1;
@@ -306,6 +377,9 @@ impl Robot {
         };
         // A bad packet says nothing about the radio: keep the last verdict by not tripping on it.
         let mode = self.supervisor.on_packet(&facts);
+        if self.supervisor.rearm_refused() {
+            self.event("command_rearm_refused", self.supervisor.damping());
+        }
         // Controller at 1 kHz on good data (also while damping, so it stays warm).
         if good
             && self.t - self.t_ctrl >= CONTROL_DT - 1e-9
@@ -433,6 +507,16 @@ impl Robot {
     /// Packet time (s).
     pub fn time(&self) -> f64 {
         self.t
+    }
+
+    /// The estimator's latest output (None before the first good packet).
+    pub fn estimate(&self) -> Option<EstimatorOutput> {
+        self.est
+    }
+
+    /// The velocity command of the last good packet (vx, vy m/s, yaw rate rad/s).
+    pub fn command(&self) -> [f64; 3] {
+        self.command
     }
 }
 

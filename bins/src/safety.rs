@@ -2,10 +2,14 @@
 //!
 //! States: **Running** (controller torques, clamped) or **Damping** with a reason (torques
 //! −K_d·q̇, clamped; after `stale_damping_s` without fresh data, zero). Damping is latched: only
-//! an explicit re-arm leaves it (the radio's SA channel going to exactly 1 after having been
-//! anything else, or the first connection with `arm_on_connect`), never time. Short bad-data
-//! spells go through the OSC issue's fallback first (the last good torque decaying with
-//! `decay_tau_s`), then damping if they last `bad_data_limit` packets.
+//! an explicit re-arm leaves it, never time. What counts as a re-arm depends on
+//! [`RearmSource`]: with the radio, the SA channel going to exactly 1 after having been anything
+//! else; with the command service, a command carrying the re-arm request that follows a command
+//! without it, both received after the latch (the same edge, so a request held set in every
+//! message never re-arms on its own after a later fault). Either way, also the first connection
+//! with `arm_on_connect`. Short bad-data spells go through the OSC issue's fallback first (the
+//! last good torque decaying with `decay_tau_s`), then damping if they last `bad_data_limit`
+//! packets.
 
 use cassie_io::model::{NUM_MOTORS, torque_limit};
 
@@ -32,6 +36,8 @@ pub enum DampReason {
     NotCalibrated = 8,
     /// A drive reports a fault (CiA-402 status word bit 3).
     DriveFault = 9,
+    /// The operator's command asked for damping (command service, damp request).
+    OperatorDamp = 10,
 }
 
 impl DampReason {
@@ -47,6 +53,7 @@ impl DampReason {
             Self::Shutdown => "shutdown",
             Self::NotCalibrated => "not_calibrated",
             Self::DriveFault => "drive_fault",
+            Self::OperatorDamp => "operator_damp",
         }
     }
 }
@@ -61,6 +68,17 @@ pub enum Mode {
     Fallback = 1,
     /// Damping (latched until re-armed).
     Damping = 2,
+}
+
+/// What re-arms a latched damping (besides `arm_on_connect`'s first connection).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum RearmSource {
+    /// The radio's SA channel: a rising edge to exactly 1 after the latch. Default.
+    #[default]
+    Radio,
+    /// The command service: a re-arm request following a command without it, both after the
+    /// latch ([`Supervisor::on_command`]). The radio's SA still kills (STO) but does not re-arm.
+    Command,
 }
 
 /// Settings of the supervisor. Plain data; every field has a default.
@@ -87,6 +105,8 @@ pub struct SafetySettings {
     pub decay_tau_s: f64,
     /// Arm on the first connection without a radio edge. Default false.
     pub arm_on_connect: bool,
+    /// What re-arms. Default [`RearmSource::Radio`].
+    pub rearm_source: RearmSource,
 }
 
 impl Default for SafetySettings {
@@ -102,6 +122,7 @@ impl Default for SafetySettings {
             bad_data_limit: 20,
             decay_tau_s: 0.02,
             arm_on_connect: false,
+            rearm_source: RearmSource::Radio,
         }
     }
 }
@@ -139,6 +160,12 @@ pub struct Supervisor {
     damping: Option<DampReason>,
     /// SA was seen ≠ 1 since the last latch (a rising edge re-arms).
     sa_was_off: bool,
+    /// A command without the re-arm request was accepted since the last latch.
+    cmd_released: bool,
+    /// A re-arm request (after a release) waits for the next packet.
+    cmd_rearm: bool,
+    /// The last packet consumed a command re-arm request it could not honour.
+    rearm_refused: bool,
     connected_once: bool,
     bad_run: u32,
     last_good: [f64; NUM_MOTORS],
@@ -173,6 +200,9 @@ impl Supervisor {
             settings,
             damping: Some(DampReason::NotArmed),
             sa_was_off: false,
+            cmd_released: false,
+            cmd_rearm: false,
+            rearm_refused: false,
             connected_once: false,
             bad_run: 0,
             last_good: [0.0; NUM_MOTORS],
@@ -190,6 +220,35 @@ impl Supervisor {
             self.damping = Some(reason);
         }
         self.sa_was_off = false;
+        self.cmd_released = false;
+        self.cmd_rearm = false;
+    }
+
+    /// An accepted operator command (validated, new sequence number), between packets: a damp
+    /// request latches [`DampReason::OperatorDamp`]; a re-arm request is noted for the next
+    /// packet only if a command without it came first since the latch (the edge), and is
+    /// consumed by that packet whether or not it can arm. Ignored unless
+    /// `rearm_source == Command`, except the damp request, which always damps.
+    pub fn on_command(&mut self, rearm: bool, damp: bool) {
+        if damp {
+            self.trip(DampReason::OperatorDamp);
+            return;
+        }
+        if self.settings.rearm_source != RearmSource::Command {
+            return;
+        }
+        if rearm {
+            self.cmd_rearm = self.cmd_released;
+            self.cmd_released = false;
+        } else {
+            self.cmd_released = true;
+        }
+    }
+
+    /// The last packet consumed a command re-arm request but could not arm (radio off,
+    /// uncalibrated, a critical code, a drive fault or bad data).
+    pub fn rearm_refused(&self) -> bool {
+        self.rearm_refused
     }
 
     /// Updates the state with a fresh packet; returns the mode for it.
@@ -205,18 +264,18 @@ impl Supervisor {
         }
         let first = !self.connected_once;
         self.connected_once = true;
-        if self.damping.is_some()
-            && f.motors_enabled
-            && f.calibrated
-            && !f.critical_code
-            && !f.drive_fault
-            && f.good
-            && (self.sa_was_off || (first && s.arm_on_connect))
-        {
+        let edge = match s.rearm_source {
+            RearmSource::Radio => self.sa_was_off,
+            RearmSource::Command => self.cmd_rearm,
+        };
+        let can_arm = f.motors_enabled && f.calibrated && !f.critical_code && !f.drive_fault && f.good;
+        self.rearm_refused = self.cmd_rearm && self.damping.is_some() && !can_arm;
+        if self.damping.is_some() && can_arm && (edge || (first && s.arm_on_connect)) {
             self.damping = None;
             self.bad_run = 0;
             self.sa_was_off = false;
         }
+        self.cmd_rearm = false; // one packet's chance, never held
         if !f.motors_enabled {
             self.trip(DampReason::KillSwitch);
             self.sa_was_off = true;
