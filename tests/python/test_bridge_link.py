@@ -1,5 +1,6 @@
-"""``cassie_control.RobotLink`` (the robot end of a cassie-io link, used by the bridge): argument
-errors raise the package's exceptions; a shared-memory link can be opened and used on its own."""
+"""``cassie_control.RobotLink`` (the robot end of a cassie-io link, used by the bridge) and
+``cassie_control.CommandLink`` (an operator's end of the command service): argument errors raise
+the package's exceptions; shared-memory links can be opened and used on their own."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import uuid
 import numpy as np
 import pytest
 
-from cassie_control import RobotLink, SettingsError, ShapeError
+from cassie_control import CommandLink, RobotLink, SettingsError, ShapeError
 
 
 def test_bad_transport_and_address_raise_settings_error():
@@ -30,3 +31,21 @@ def test_shm_link_sends_and_checks_shapes():
         link.send_out(np.zeros(5), np.zeros(22), np.zeros(3), np.zeros(3))
     with pytest.raises(ShapeError):
         link.send_out(q, np.zeros(22), np.zeros(3), np.zeros(3), radio=np.zeros(8))
+
+
+def test_command_link_validates_and_counts():
+    link = CommandLink(prefix=f"test_cmd_{uuid.uuid4().hex[:12]}")
+    assert link.receivers() == 0
+    s1 = link.send(vx=1.0)
+    s2 = link.send(vx=0.5, rearm=True)
+    assert s2 > s1, "sequence numbers increase"
+    assert link.send(vx=0.0, seq=7) == 7
+    assert link.stats() == {"sent": 3, "delivered": 0}  # nobody listening
+    with pytest.raises(SettingsError, match="vx"):
+        link.send(vx=float("nan"))
+    with pytest.raises(SettingsError, match="yaw_rate"):
+        link.send(yaw_rate=3.0)
+    with pytest.raises(SettingsError, match="re-arm and damp"):
+        link.send(rearm=True, damp=True)
+    link.send(vx=float("nan"), check=False)  # fault injection passes
+    assert link.stats()["sent"] == 4

@@ -3,9 +3,15 @@
 //! Robot-out is built from the simulator's state with cassie-io's own conversions in the inverse
 //! direction (`CassieOut::set_joint_state`, `set_imu`) on top of `CassieOut::sim_default()`.
 //! Only what the robot measures is sent: the heel springs are not (the binary solves them).
+//!
+//! `cassie_control.CommandLink`: an operator's end of the command service (`{prefix}/command`),
+//! so tests and tools can drive `cassie-control --command-source service`.
 
 use cassie_io::model::{JointState, NUM_JOINTS};
-use cassie_io::{CassieOut, HeaderState, Imu, PacketHeader, RobotTransport, ShmRobot, ShmSettings, TransportError, UdpRobot, UdpSettings};
+use cassie_io::{
+    CassieOut, CommandLimits, CommandMsg, CommandPublisher, CommandSender, HeaderState, Imu, PacketHeader, RobotTransport, ShmRobot, ShmSettings,
+    TransportError, UdpRobot, UdpSettings, validate_command,
+};
 use numpy::{PyArray1, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -149,7 +155,66 @@ impl RobotLink {
     }
 }
 
+/// An operator's end of the command service: `CommandLink(prefix="cassie")`.
+/// `send(vx=0, vy=0, yaw_rate=0, rearm=False, damp=False, seq=None, check=True)` publishes one
+/// command (m/s, m/s, rad/s) and returns its sequence number; `receivers()` counts the robot
+/// binaries listening. A re-arm needs a command without the request first (the robot's edge
+/// rule); the publisher must stay open until the robot has read its commands.
+#[pyclass(module = "cassie_control", unsendable)]
+pub struct CommandLink {
+    publisher: CommandPublisher,
+    sent: u64,
+    delivered: u64,
+}
+
+#[pymethods]
+impl CommandLink {
+    #[new]
+    #[pyo3(signature = (prefix="cassie"))]
+    fn new(prefix: &str) -> PyResult<Self> {
+        let publisher = CommandPublisher::new(&ShmSettings::with_prefix(prefix)).map_err(|e| SettingsError::new_err(e.to_string()))?;
+        Ok(Self { publisher, sent: 0, delivered: 0 })
+    }
+
+    /// Publishes one command. `seq`: use this sequence number instead of the next one (fault
+    /// injection: a stale or repeated number). `check`: validate against the default bounds
+    /// first (SettingsError naming the field); False sends anything (fault injection).
+    /// Returns the sequence number sent.
+    #[pyo3(signature = (vx=0.0, vy=0.0, yaw_rate=0.0, rearm=false, damp=false, seq=None, check=true))]
+    fn send(&mut self, vx: f64, vy: f64, yaw_rate: f64, rearm: bool, damp: bool, seq: Option<u64>, check: bool) -> PyResult<u64> {
+        let seq = seq.unwrap_or_else(|| self.publisher.next_seq());
+        let mut c = CommandMsg::velocity(seq, vx, vy, yaw_rate);
+        if rearm {
+            c = c.with_rearm();
+        }
+        if damp {
+            c = c.with_damp();
+        }
+        if check {
+            validate_command(&c, &CommandLimits::default()).map_err(|e| SettingsError::new_err(e.to_string()))?;
+        }
+        let n = self.publisher.send_command(&c).map_err(io_err)?;
+        self.sent += 1;
+        self.delivered += n as u64;
+        Ok(seq)
+    }
+
+    /// Robot binaries (subscribers) attached to the service.
+    fn receivers(&self) -> usize {
+        self.publisher.receivers()
+    }
+
+    /// Counters (dict): sent, delivered (sum over sends of the receivers reached).
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("sent", self.sent)?;
+        d.set_item("delivered", self.delivered)?;
+        Ok(d)
+    }
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<RobotLink>()?;
+    m.add_class::<CommandLink>()?;
     Ok(())
 }

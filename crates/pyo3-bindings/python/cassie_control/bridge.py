@@ -12,6 +12,13 @@ nothing), ``--nan-at/--nan-for`` (NaN gyro: invalid packets), ``--repeat-at/--re
 (repeated sequence number), ``--kill-at/--kill-for`` (SA = 0, then back to 1: a re-arm edge),
 ``--rearm-at`` (SA 0 for 20 ms then 1), ``--stop-at`` (the bridge exits: peer stop).
 
+Operator (for ``cassie-control --command-source service``): ``--command-speed V`` streams the
+velocity command V m/s every 20 ms of simulated time through the command service
+(``CommandLink`` on ``--shm-prefix``); ``--command-rearm-at T`` sends one re-arm request at T (the
+stream before it is the "without request" half of the robot's edge rule);
+``--command-invalid-at T`` sends one invalid command (NaN speed) at T; ``--command-damp-at T`` a
+damp request.
+
 Prints one JSON line at exit: fell, time_to_fall, mean_speed (after 2 s), packets, commands
 received, overruns (steps more than 1 ms late; the clock then resynchronises, so the
 simulation falls behind the wall clock by the stalls instead of bursting), max_lag (longest). ``--record FILE.npz`` keeps the time series
@@ -32,13 +39,15 @@ import mujoco
 import numpy as np
 
 from . import model_path
-from ._native import RobotLink
+from ._native import CommandLink, RobotLink
 from .sim import FALL_HEIGHT, SIM_DT, ContactSensor, JointMap, actuator_map
 
 #: Motor (actuator) names in Agility's motor order.
 MOTORS = [f"{j}_{side}_motor" for side in ("left", "right") for j in ("hip_roll", "hip_yaw", "hip_pitch", "knee", "toe")]
 #: Agility's simulator zeroes the input after this long without commands (s).
 INPUT_TIMEOUT = 0.010
+#: Period of the operator's velocity command stream (s of simulated time).
+COMMAND_PERIOD = 0.020
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -57,10 +66,46 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         p.add_argument(f"--{name}-for", type=float, default=0.1)
     p.add_argument("--rearm-at", type=float, default=None)
     p.add_argument("--stop-at", type=float, default=None)
+    p.add_argument("--command-speed", type=float, default=None,
+                   help="stream this speed command (m/s) through the command service (the binary on --command-source service)")
+    for name in ("rearm", "invalid", "damp"):
+        p.add_argument(f"--command-{name}-at", type=float, default=None)
 
 
 def _within(t: float, at: float | None, dur: float) -> bool:
     return at is not None and at <= t < at + dur
+
+
+class _Operator:
+    """The operator's command stream and one-shot requests (``--command-*``), in simulated time."""
+
+    def __init__(self, args: argparse.Namespace):
+        self.speed = args.command_speed
+        self.once = {k: getattr(args, f"command_{k}_at") for k in ("rearm", "invalid", "damp")}
+        active = self.speed is not None or any(v is not None for v in self.once.values())
+        self.link = CommandLink(args.shm_prefix) if active else None
+        self.next_t = 0.0
+        self.sent = 0
+
+    def step(self, t: float) -> None:
+        if self.link is None:
+            return
+        v = self.speed or 0.0
+        for kind, at in self.once.items():
+            if at is not None and t >= at:
+                self.once[kind] = None
+                if kind == "invalid":
+                    self.link.send(vx=math.nan, check=False)
+                else:
+                    self.link.send(vx=v, rearm=kind == "rearm", damp=kind == "damp")
+                self.sent += 1
+        if self.speed is not None and t >= self.next_t:
+            self.link.send(vx=v)
+            self.sent += 1
+            self.next_t = t + COMMAND_PERIOD
+
+    def stats(self) -> dict | None:
+        return None if self.link is None else {"sent": self.sent, **self.link.stats()}
 
 
 def main(args: argparse.Namespace) -> int:
@@ -76,6 +121,7 @@ def main(args: argparse.Namespace) -> int:
     gyro_adr = m.sensor_adr[m.sensor("imu_gyro").id]
     accel_adr = m.sensor_adr[m.sensor("imu_accel").id]
     link = RobotLink(args.transport, prefix=args.shm_prefix, local=args.udp_local, peer=args.udp_peer)
+    operator = _Operator(args)
 
     stop = {"now": False}
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -121,6 +167,7 @@ def main(args: argparse.Namespace) -> int:
         t = k * SIM_DT
         if args.stop_at is not None and t >= args.stop_at:
             break
+        operator.step(t)
         got = link.recv_user_in(0.0)
         now = time.perf_counter()
         if got is not None:
@@ -185,6 +232,7 @@ def main(args: argparse.Namespace) -> int:
         "max_lag": max_lag,
         "max_lag_at": max_lag_at,
         "link": link.stats(),
+        "commands": operator.stats(),
     }
     print(json.dumps(out), flush=True)
     return 0
