@@ -183,7 +183,7 @@
     <parent link="shin_left"/>
     <child link="tarsus_left"/>
     <axis xyz="0 0 1"/>
-    <limit lower="0.8" upper="3" effort="0" velocity="20"/>
+    <limit lower="0.872665" upper="2.96706" effort="0" velocity="20"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <joint name="ankle_spring_joint_left" type="revolute">
@@ -252,7 +252,7 @@
     <parent link="shin_right"/>
     <child link="tarsus_right"/>
     <axis xyz="0 0 1"/>
-    <limit lower="0.8" upper="3" effort="0" velocity="20"/>
+    <limit lower="0.872665" upper="2.96706" effort="0" velocity="20"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <joint name="ankle_spring_joint_right" type="revolute">

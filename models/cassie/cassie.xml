@@ -6,6 +6,7 @@
   <compiler angle="radian" inertiafromgeom="false" fusestatic="false" autolimits="true"/>
   <option timestep="0.0005" integrator="implicitfast" gravity="0 0 -9.81"/>
   <default>
+    <joint solreflimit="0.005 1"/>
     <geom contype="0" conaffinity="0" group="1" rgba="0.3 0.3 0.35 1"/>
     <default class="collision">
       <geom group="3" contype="0" conaffinity="2" condim="3" friction="0.8 0.005 0.0001" rgba="0.8 0.3 0.3 0.4"/>
@@ -49,7 +50,7 @@
                 <geom name="shin_left_collision" class="collision" type="capsule" fromto="0.06 0.003 0 0.43476 0.02 0" size="0.025"/>
                 <body name="tarsus_left" pos="0.43476 0.02 0" quat="1 0 0 0">
                   <inertial pos="0.11046 -0.03058 -0.00131" mass="0.782" fullinertia="0.001125 0.023138 0.023947 -0.002878 -6.329e-05 3.615e-05"/>
-                  <joint name="ankle_joint_left" type="hinge" axis="0 0 1" range="0.8 3" damping="0.1" stiffness="0" springref="0" armature="0"/>
+                  <joint name="ankle_joint_left" type="hinge" axis="0 0 1" range="0.872665 2.96706" damping="0.1" stiffness="0" springref="0" armature="0"/>
                   <geom type="capsule" fromto="0 0 0 0.408 -0.04 0" size="0.02"/>
                   <geom name="tarsus_left_collision" class="collision" type="capsule" fromto="0.05 -0.005 0 0.37 -0.036 0" size="0.02"/>
                   <body name="heel_spring_left" pos="-0.01269 -0.03059 0.00092" quat="0.209574252209628 0.00549149478614577 0.0386986380973569 0.977011203469642">
@@ -101,7 +102,7 @@
                 <geom name="shin_right_collision" class="collision" type="capsule" fromto="0.06 0.003 0 0.43476 0.02 0" size="0.025"/>
                 <body name="tarsus_right" pos="0.43476 0.02 0" quat="1 0 0 0">
                   <inertial pos="0.11046 -0.03058 -0.00131" mass="0.782" fullinertia="0.001125 0.023138 0.023947 -0.002878 6.329e-05 -3.615e-05"/>
-                  <joint name="ankle_joint_right" type="hinge" axis="0 0 1" range="0.8 3" damping="0.1" stiffness="0" springref="0" armature="0"/>
+                  <joint name="ankle_joint_right" type="hinge" axis="0 0 1" range="0.872665 2.96706" damping="0.1" stiffness="0" springref="0" armature="0"/>
                   <geom type="capsule" fromto="0 0 0 0.408 -0.04 0" size="0.02"/>
                   <geom name="tarsus_right_collision" class="collision" type="capsule" fromto="0.05 -0.005 0 0.37 -0.036 0" size="0.02"/>
                   <body name="heel_spring_right" pos="-0.01269 -0.03059 -0.00092" quat="0.209574252209628 -0.00549149478614577 -0.0386986380973569 0.977011203469642">

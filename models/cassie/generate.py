@@ -278,6 +278,7 @@ def write_mjcf(mdl: Model, polycoef: dict[str, float], key_qpos) -> str:
            '  <compiler angle="radian" inertiafromgeom="false" fusestatic="false" autolimits="true"/>',
            f'  <option timestep="{num(sim["timestep"])}" integrator="implicitfast" gravity="0 0 {num(sim["gravity"])}"/>',
            "  <default>",
+           f'    <joint solreflimit="{vec(sim["limit_solref"])}"/>',
            '    <geom contype="0" conaffinity="0" group="1" rgba="0.3 0.3 0.35 1"/>',
            '    <default class="collision">',
            f'      <geom group="3" contype="0" conaffinity="2" condim="3" friction="{fr} 0.005 0.0001" rgba="0.8 0.3 0.3 0.4"/>',
