@@ -166,6 +166,8 @@ pub struct Supervisor {
     cmd_rearm: bool,
     /// The last packet consumed a command re-arm request it could not honour.
     rearm_refused: bool,
+    /// A shutdown was requested: nothing re-arms any more.
+    shutting_down: bool,
     connected_once: bool,
     bad_run: u32,
     last_good: [f64; NUM_MOTORS],
@@ -203,6 +205,7 @@ impl Supervisor {
             cmd_released: false,
             cmd_rearm: false,
             rearm_refused: false,
+            shutting_down: false,
             connected_once: false,
             bad_run: 0,
             last_good: [0.0; NUM_MOTORS],
@@ -215,7 +218,9 @@ impl Supervisor {
     }
 
     /// Latches damping with `reason` (keeps the first reason until re-armed).
+    /// [`DampReason::Shutdown`] is final: no re-arm of either kind leaves it.
     pub fn trip(&mut self, reason: DampReason) {
+        self.shutting_down |= reason == DampReason::Shutdown;
         if self.damping.is_none() || self.damping == Some(DampReason::NotArmed) {
             self.damping = Some(reason);
         }
@@ -268,7 +273,7 @@ impl Supervisor {
             RearmSource::Radio => self.sa_was_off,
             RearmSource::Command => self.cmd_rearm,
         };
-        let can_arm = f.motors_enabled && f.calibrated && !f.critical_code && !f.drive_fault && f.good;
+        let can_arm = f.motors_enabled && f.calibrated && !f.critical_code && !f.drive_fault && f.good && !self.shutting_down;
         self.rearm_refused = self.cmd_rearm && self.damping.is_some() && !can_arm;
         if self.damping.is_some() && can_arm && (edge || (first && s.arm_on_connect)) {
             self.damping = None;

@@ -246,3 +246,18 @@ fn latch_counts_requests() {
     assert_eq!(l.on_command(&both, 0.0).unwrap_err().as_str(), "requests");
     assert_eq!((l.counters.rearm_requests, l.counters.damp_requests, l.counters.rejected), (1, 1, 1));
 }
+
+#[test]
+fn nothing_rearms_during_shutdown() {
+    for source in [RearmSource::Radio, RearmSource::Command] {
+        let mut s = Supervisor::new(SafetySettings { arm_on_connect: true, rearm_source: source, ..SafetySettings::default() });
+        s.on_packet(&facts(true));
+        s.on_packet(&PacketFacts { gap_s: 0.2, ..facts(true) }); // latched for another reason first
+        s.trip(DampReason::Shutdown);
+        s.on_packet(&facts(false)); // an SA edge...
+        s.on_command(false, false); // ...and a command edge
+        s.on_command(true, false);
+        assert_eq!(s.on_packet(&facts(true)), Mode::Damping, "{source:?}");
+        assert_eq!(s.on_packet(&facts(true)), Mode::Damping, "{source:?}");
+    }
+}
