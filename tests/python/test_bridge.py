@@ -9,7 +9,13 @@ cores, without it the scheduler deschedules either for whole 4-10 ms slices.
 * faults (short runs): watchdog → damping then resume, long silence → latched until re-armed,
   repeated sequence numbers → fallback then running, NaN → fallback then damping, kill switch →
   damping then re-arm on SA's rising edge, SIGINT/SIGTERM → damping, zero torque, readable log;
-* radio-stick commands, restart of either process, and a short run over UDP on loopback.
+* radio-stick commands, restart of either process, and a short run over UDP on loopback;
+* the operator command service (``--command-source service``): a bridge restart latches until a
+  re-arm command (an invalid command and a radio SA edge in between change nothing), and the
+  ``cassie-command`` CLI commands the speed.
+
+The binary runs with the default robot-out validation margin (0.2 rad): the model's joint ranges
+are the hardware's.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from cassie_control import logs
 
 ROOT = Path(__file__).resolve().parents[2]
 BINARY = ROOT / "target" / "release" / "cassie-control"
+COMMAND_CLI = ROOT / "target" / "release" / "cassie-command"
 #: Deadline misses allowed in the 10 s run, as a fraction of the packets.
 MISS_BOUND = 0.01
 
@@ -64,7 +71,7 @@ def run_pair(binary: Path, tmp: Path, bridge_args: list[str], bin_args: list[str
     log = tmp / "robot.mcap"
     rec = tmp / "bridge.npz"
     cmd = _rt(0) + [str(binary), "--transport", "shm", "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect",
-                   "--position-margin", "0.4", "--log", str(log)]
+                   "--log", str(log)]
     if signal_at is None:
         cmd += ["--duration", str(duration + 2.0)]
     cmd += bin_args or []
@@ -200,7 +207,7 @@ def test_radio_sticks_command_the_speed(binary, tmp_path):
     # No --speed on the binary: the command comes from the radio (channel 0 × 1.5 m/s).
     prefix = f"test_{uuid.uuid4().hex[:12]}"
     log = tmp_path / "robot.mcap"
-    robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--arm-on-connect", "--position-margin", "0.4",
+    robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--arm-on-connect",
                                       "--log", str(log), "--duration", "3.5"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
     b = _bridge(prefix, ["--speed", "0.75"], 2.0)
     robot.communicate(timeout=30)
@@ -217,7 +224,7 @@ def test_bridge_restart_needs_rearm(binary, tmp_path):
     prefix = f"test_{uuid.uuid4().hex[:12]}"
     log = tmp_path / "robot.mcap"
     robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect",
-                                      "--position-margin", "0.4", "--log", str(log), "--duration", "6"],
+                                      "--log", str(log), "--duration", "6"],
                              cwd=ROOT, stdout=subprocess.PIPE, text=True)
     _bridge(prefix, [], 1.0)          # the first bridge stops (the robot stops talking)...
     time.sleep(0.3)
@@ -234,7 +241,7 @@ def test_bridge_restart_needs_rearm(binary, tmp_path):
 
 def test_binary_restart_bridge_survives_and_new_binary_waits_for_arming(binary, tmp_path):
     prefix = f"test_{uuid.uuid4().hex[:12]}"
-    base = _rt(0) + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--position-margin", "0.4"]
+    base = _rt(0) + [str(binary), "--shm-prefix", prefix, "--speed", "1.0"]
     first = subprocess.Popen(base + ["--arm-on-connect", "--duration", "2.0"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
     bridge = subprocess.Popen(_rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm",
                                        "--shm-prefix", prefix, "--duration", "3.5"],
@@ -263,7 +270,7 @@ def _free_udp_port() -> int:
 def test_udp_loopback_end_to_end_short(binary, tmp_path):
     robot_addr, ctrl_addr = f"127.0.0.1:{_free_udp_port()}", f"127.0.0.1:{_free_udp_port()}"
     robot = subprocess.Popen(_rt(0) + [str(binary), "--transport", "udp", "--udp-local", ctrl_addr, "--udp-robot", robot_addr,
-                                       "--speed", "1.0", "--arm-on-connect", "--position-margin", "0.4", "--duration", "4"],
+                                       "--speed", "1.0", "--arm-on-connect", "--duration", "4"],
                              cwd=ROOT, stdout=subprocess.PIPE, text=True)
     # _bridge starts with "--transport shm"; the later "--transport udp" wins (argparse).
     b = _bridge("unused", ["--transport", "udp", "--udp-local", robot_addr, "--udp-peer", ctrl_addr], 2.5)
@@ -272,3 +279,60 @@ def test_udp_loopback_end_to_end_short(binary, tmp_path):
     r = json.loads(out.strip().splitlines()[-1])
     assert not b["fell"], b
     assert r["packets"] > 4000 and r["bad"] == 0 and r["link"]["invalid"] == 0, r
+
+
+def test_command_service_restart_needs_a_rearm_command(binary, tmp_path):
+    prefix = f"test_{uuid.uuid4().hex[:12]}"
+    log = tmp_path / "robot.mcap"
+    robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--command-source", "service", "--arm-on-connect",
+                                      "--log", str(log), "--duration", "6"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    b1 = _bridge(prefix, ["--command-speed", "1.0"], 1.0)   # the first bridge stops...
+    time.sleep(0.3)
+    # ...a new one: an invalid command at 0.4 s, a radio SA edge at 0.5 s (not a re-arm with the
+    # command source), the re-arm command at 1.0 s of its time.
+    b2 = _bridge(prefix, ["--command-speed", "1.0", "--command-invalid-at", "0.4", "--rearm-at", "0.5",
+                          "--command-rearm-at", "1.0"], 1.5)
+    out, _ = robot.communicate(timeout=30)
+    assert robot.returncode == 0
+    r = json.loads(out.strip().splitlines()[-1])
+    assert b1["commands"]["delivered"] >= 40 and b2["commands"]["sent"] >= 70, (b1, b2)
+    k = r["commands"]
+    assert k["rejected"] == 1 and k["last_rejected"] == "vx" and k["rearm_requests"] == 1 and k["accepted"] >= 100, k
+    data = logs.read(log)
+    ev = _events(data)
+    restart = [e for e in ev if e[2] == "peer_restart"]
+    assert restart, ev
+    assert any(e[1] == "command_rejected" and e[2] == "vx" for e in ev), ev
+    running = [e[0] for e in ev if e[1] == "running" and e[0] > restart[0][0]]
+    # Damping from the restart to the re-arm command (about 1 s of the new bridge's time), and
+    # not from SA's edge at 0.5 s.
+    assert running and min(running) - restart[0][0] >= 0.9, ev
+    rearm = next(e[0] for e in ev if e[1] == "command_rearm_request")
+    assert abs(min(running) - rearm) < 0.01, (rearm, running)
+    # The speed came from the service, and the invalid command was never applied.
+    tick = data["/robot/tick"]
+    cmd = tick["command"][np.array([s_ != "silence" for s_ in tick["seq"]])][:, 0]
+    assert np.all(np.isfinite(cmd)) and np.max(cmd) == 1.0 and np.mean(cmd == 1.0) > 0.9, np.unique(cmd)
+
+
+def test_operator_cli_commands_the_speed(binary, tmp_path):
+    prefix = f"test_{uuid.uuid4().hex[:12]}"
+    log = tmp_path / "robot.mcap"
+    robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--command-source", "service", "--arm-on-connect",
+                                      "--log", str(log), "--duration", "4"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    cli = subprocess.Popen([str(COMMAND_CLI), "--shm-prefix", prefix, "--speed", "0.8", "--rate-hz", "50", "--duration", "3"],
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    b = _bridge(prefix, [], 2.0)
+    c_out, c_err = cli.communicate(timeout=30)
+    robot.communicate(timeout=30)
+    assert cli.returncode == 0 and robot.returncode == 0, c_err
+    c = json.loads(c_out.strip().splitlines()[-1])
+    assert c["sent"] >= 100 and c["delivered"] == c["sent"], c
+    tick = logs.read(log)["/robot/tick"]
+    cmd = tick["command"][np.array([s_ != "silence" for s_ in tick["seq"]])][:, 0]
+    assert np.mean(np.isclose(cmd, 0.8)) > 0.9, np.unique(cmd)
+    assert not b["fell"], b
+    # A command the CLI must refuse (out of range) is not sent at all.
+    bad = subprocess.run([str(COMMAND_CLI), "--shm-prefix", prefix, "--speed", "9", "--once", "--wait-ms", "10"],
+                         capture_output=True, text=True, timeout=30)
+    assert bad.returncode == 2 and "vx" in bad.stderr, bad.stderr
