@@ -108,5 +108,25 @@ fn cross_thread(_: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, codec, transports, cross_thread);
+/// The command service as the robot binary uses it: one poll per packet, usually empty.
+fn commands(cr: &mut Criterion) {
+    let s = ShmSettings::with_prefix(format!("cassie_io_bench/{}/cmd", std::process::id()));
+    let mut r = CommandSubscriber::new(&s, CommandLimits::default()).expect("subscriber");
+    let mut p = CommandPublisher::new(&s).expect("publisher");
+    cr.bench_function("iceoryx2 command receive (empty)", |b| b.iter(|| black_box(r.recv_command())));
+    let mut seq = 0u64;
+    cr.bench_function("iceoryx2 command publish->receive (validated)", |b| {
+        b.iter(|| {
+            seq += 1;
+            p.send_command(&CommandMsg::velocity(seq, 1.0, 0.0, 0.0)).expect("send");
+            loop {
+                if let Ok(Some(c)) = r.recv_command() {
+                    break black_box(c);
+                }
+            }
+        })
+    });
+}
+
+criterion_group!(benches, codec, transports, commands, cross_thread);
 criterion_main!(benches);
