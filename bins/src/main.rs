@@ -4,8 +4,8 @@ use cassie_io::{CommandSubscriber, JointOffsets, ShmController, ShmSettings, Udp
 use cassie_robot::cli::{Args, CommandSourceKind, TransportKind};
 use cassie_robot::command::CommandSettings;
 use cassie_robot::robot::{CommandSource, Logs, Robot, RobotConfig};
-use cassie_robot::run::{LoopSettings, LoopStats, run};
 use cassie_robot::robot_config::RobotSettings;
+use cassie_robot::run::{LoopSettings, LoopStats, run};
 use cassie_robot::safety::{RearmSource, SafetySettings};
 use clap::Parser;
 use controller::{Controller, ControllerSettings};

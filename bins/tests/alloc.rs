@@ -8,7 +8,10 @@
 
 use alloc_counter::CountingAllocator;
 use cassie_io::model::JointState;
-use cassie_io::{CassieOut, CommandLimits, CommandMsg, CommandPublisher, CommandSender, CommandSubscriber, Imu, RobotTransport, ShmSettings, transport::mock};
+use cassie_io::{
+    CassieOut, CommandLimits, CommandMsg, CommandPublisher, CommandSender, CommandSubscriber, Imu, RobotTransport, ShmSettings,
+    transport::mock,
+};
 use cassie_robot::command::CommandSettings;
 use cassie_robot::robot::{CommandSource, Logs, Robot, RobotConfig};
 use cassie_robot::run::{LoopSettings, LoopStats, iterate};
@@ -79,7 +82,7 @@ fn measure(command: CommandSource, commands: Option<(CommandSubscriber, CommandP
     let mut stats = LoopStats::default();
     let mut step = |robot: &mut Robot, stats: &mut LoopStats, counting: bool| {
         packet += 1;
-        if let Some(p) = publisher.as_mut().filter(|_| packet % 20 == 0) {
+        if let Some(p) = publisher.as_mut().filter(|_| packet.is_multiple_of(20)) {
             // The operator's send (another process in reality): not counted.
             alloc_counter::disarm();
             p.send_command(&CommandMsg::velocity(packet, 0.5, 0.0, 0.0)).expect("command");

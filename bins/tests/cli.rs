@@ -23,8 +23,17 @@ fn robot_defaults_keep_the_radio_and_the_shipped_files() {
 
 #[test]
 fn service_source_and_limits_parse_and_are_checked() {
-    let a = Args::try_parse_from(["cassie-control", "--command-source", "service", "--command-vx-range", "-0.5", "1.5", "--command-timeout-ms", "250"])
-        .unwrap();
+    let a = Args::try_parse_from([
+        "cassie-control",
+        "--command-source",
+        "service",
+        "--command-vx-range",
+        "-0.5",
+        "1.5",
+        "--command-timeout-ms",
+        "250",
+    ])
+    .unwrap();
     assert_eq!(a.command_source, CommandSourceKind::Service);
     assert_eq!(a.command_limits.limits().unwrap().vx, [-0.5, 1.5]);
     assert!(Args::try_parse_from(["cassie-control", "--command-source", "joystick"]).is_err());

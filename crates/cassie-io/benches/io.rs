@@ -111,17 +111,21 @@ fn cross_thread(_: &mut Criterion) {
 /// The command service as the robot binary uses it: one poll per packet, usually empty.
 fn commands(cr: &mut Criterion) {
     let s = ShmSettings::with_prefix(format!("cassie_io_bench/{}/cmd", std::process::id()));
-    let mut r = CommandSubscriber::new(&s, CommandLimits::default()).expect("subscriber");
-    let mut p = CommandPublisher::new(&s).expect("publisher");
+    let (mut r, mut p) = match (CommandSubscriber::new(&s, CommandLimits::default()), CommandPublisher::new(&s)) {
+        (Ok(r), Ok(p)) => (r, p),
+        _ => return,
+    };
     cr.bench_function("iceoryx2 command receive (empty)", |b| b.iter(|| black_box(r.recv_command())));
     let mut seq = 0u64;
     cr.bench_function("iceoryx2 command publish->receive (validated)", |b| {
         b.iter(|| {
             seq += 1;
-            p.send_command(&CommandMsg::velocity(seq, 1.0, 0.0, 0.0)).expect("send");
+            if p.send_command(&CommandMsg::velocity(seq, 1.0, 0.0, 0.0)).is_err() {
+                return None;
+            }
             loop {
                 if let Ok(Some(c)) = r.recv_command() {
-                    break black_box(c);
+                    break Some(black_box(c));
                 }
             }
         })

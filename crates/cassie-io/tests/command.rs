@@ -89,7 +89,11 @@ fn suite<S: CommandSender, R: CommandReceiver>(mk: impl Fn() -> (S, R)) {
 
     // In order, unchanged, each once.
     let (mut s, mut r) = mk();
-    let sent = [CommandMsg::velocity(10, 1.0, 0.1, -0.2), CommandMsg::velocity(11, 1.0, 0.1, -0.2).with_rearm(), CommandMsg::velocity(12, 0.5, 0.0, 0.0)];
+    let sent = [
+        CommandMsg::velocity(10, 1.0, 0.1, -0.2),
+        CommandMsg::velocity(11, 1.0, 0.1, -0.2).with_rearm(),
+        CommandMsg::velocity(12, 0.5, 0.0, 0.0),
+    ];
     for c in &sent {
         assert_eq!(s.send_command(c), Ok(1), "delivered to the one receiver");
     }
@@ -162,7 +166,8 @@ struct ShortCommand {
 }
 
 fn open_short(s: &ShmSettings) -> Result<(), String> {
-    let node = NodeBuilder::new().signal_handling_mode(SignalHandlingMode::Disabled).create::<ipc::Service>().map_err(|e| format!("{e:?}"))?;
+    let node =
+        NodeBuilder::new().signal_handling_mode(SignalHandlingMode::Disabled).create::<ipc::Service>().map_err(|e| format!("{e:?}"))?;
     let name = ServiceName::new(&s.command_name()).map_err(|e| format!("{e:?}"))?;
     let svc = node
         .service_builder(&name)
@@ -257,7 +262,9 @@ fn publisher_sequence_numbers_increase_across_publishers() {
 fn command_segments_are_owner_only() {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
     let list = || -> Vec<std::path::PathBuf> {
-        std::fs::read_dir("/dev/shm").map(|rd| rd.flatten().map(|e| e.path()).filter(|p| p.to_string_lossy().contains("iox2")).collect()).unwrap_or_default()
+        std::fs::read_dir("/dev/shm")
+            .map(|rd| rd.flatten().map(|e| e.path()).filter(|p| p.to_string_lossy().contains("iox2")).collect())
+            .unwrap_or_default()
     };
     let before: std::collections::HashSet<_> = list().into_iter().collect();
     let s = unique("perm");

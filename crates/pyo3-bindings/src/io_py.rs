@@ -9,8 +9,8 @@
 
 use cassie_io::model::{JointState, NUM_JOINTS};
 use cassie_io::{
-    CassieOut, CommandLimits, CommandMsg, CommandPublisher, CommandSender, HeaderState, Imu, PacketHeader, RobotTransport, ShmRobot, ShmSettings,
-    TransportError, UdpRobot, UdpSettings, validate_command,
+    CassieOut, CommandLimits, CommandMsg, CommandPublisher, CommandSender, HeaderState, Imu, PacketHeader, RobotTransport, ShmRobot,
+    ShmSettings, TransportError, UdpRobot, UdpSettings, validate_command,
 };
 use numpy::{PyArray1, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
