@@ -119,6 +119,7 @@ fn measure(command: CommandSource, commands: Option<(CommandSubscriber, CommandP
     eprintln!("packets whose allocations differ from their QP solver calls: {odd:?}");
     let n = alloc_counter::count();
     let ticks = robot.counters.controller_ticks - ticks0;
+    eprintln!("{n} allocations, {solver_calls} QP solver calls, {ticks} controller ticks, 1000 packets");
     assert_eq!(robot.counters.packets, 3000);
     assert!(ticks >= 490, "controller ticks {ticks}");
     assert!(
