@@ -49,3 +49,28 @@ def test_campaign_end_to_end(tmp_path):
     text = doc.read_text()
     assert "<!-- trials:start -->" in text and "keep" in text and "| 1.0 | terrain ±2 cm | detected |" in text
     assert (tmp_path / "trials_falls.png").exists() and (tmp_path / "trials_fig4.png").exists()
+
+
+def test_settings_option_is_the_base_of_every_condition(tmp_path):
+    """``--settings``: each condition is applied on top of the given file, in every worker."""
+    from cassie_control import Controller
+    text = Controller.default_settings().replace("stance_duration = ", "stance_duration = 0.27 #", 1)
+    assert text != Controller.default_settings()
+    try:
+        trials._set_base_settings(text)
+        for condition in ("off", "nominal"):
+            s = trials.settings_for(condition)
+            assert "stance_duration = 0.27" in s
+            Controller(settings=s)  # valid settings
+    finally:
+        trials._set_base_settings(None)
+    assert "stance_duration = 0.27" not in trials.settings_for("off")
+    # A settings file the controller refuses is an error before any trial runs.
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[gait]\nstance_duration = -1.0\n")
+    proc = subprocess.run([sys.executable, "-m", "cassie_control", "trials", "--n", "1", "--speeds", "1",
+                           "--conditions", "off", "--settings", str(bad), "--no-doc", "--no-progress",
+                           "--out", str(tmp_path / "t.jsonl"), "--plots", str(tmp_path)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0
+    assert "stance_duration" in (proc.stderr + proc.stdout)

@@ -20,6 +20,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--lateral", type=float, default=0.0, help="lateral speed command (m/s, left +)")
     p.add_argument("--yaw-rate", type=float, default=0.0, help="turning rate command (rad/s)")
     p.add_argument("--duration", type=float, default=10.0, help="simulated time (s)")
+    p.add_argument("--warmup", type=float, default=2.0, help="speeds are averaged after this time (s)")
     p.add_argument("--no-projection", action="store_true", help="turn the impact-invariant projection off")
     p.add_argument("--projection", action="store_true", help="turn the impact-invariant projection on")
     p.add_argument("--settings", type=Path, help="controller settings TOML (default: config/controller.toml)")
@@ -74,7 +75,7 @@ def main(args: argparse.Namespace) -> int:
                           projection=False if args.no_projection else (True if args.projection else None),
                           settings=settings, model=args.model,
                           joint_map=_joint_map(args.joint_map), on_tick=on_tick if hooks else None,
-                          progress=not args.quiet, log=args.log, observer=observer)
+                          progress=not args.quiet, log=args.log, observer=observer, warmup=args.warmup)
     if observer is not None:
         print(f"estimator: {json.dumps(observer.summary())}", file=sys.stderr)
     if args.log:

@@ -75,8 +75,20 @@ def set_toml(text: str, table: str, key: str, value: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: Base settings text of this process's trials (``--settings``); None: the shipped settings.
+_BASE_SETTINGS: str | None = None
+
+
+def _set_base_settings(text: str | None) -> None:
+    global _BASE_SETTINGS
+    _BASE_SETTINGS = text
+
+
 def settings_for(condition: str, base: str | None = None) -> str:
-    """The controller settings text of a condition (every projection setting explicit)."""
+    """The controller settings text of a condition (every projection setting explicit), on top of
+    ``base`` (default: ``--settings`` if given, else the shipped settings)."""
+    if base is None:
+        base = _BASE_SETTINGS
     if base is None:
         from . import Controller
         base = Controller.default_settings()
@@ -432,6 +444,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model-error", type=float, default=0.2, help="mass/inertia/stiffness scale error at --sweep-speed; 0: none")
     p.add_argument("--sweep-speed", type=float, default=1.0)
     p.add_argument("--sweep-conditions", type=_names, default=["off", "nominal", "detected"])
+    p.add_argument("--settings", type=Path, default=None,
+                   help="controller settings TOML the conditions are applied to (default: the shipped settings)")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--out", type=Path, default=Path("out/trials.jsonl"))
     p.add_argument("--plots", type=Path, default=Path("out/trials"), help="folder of trials_falls.png, trials_fig4.png")
@@ -449,6 +463,8 @@ def command_line(args) -> str:
          f"--terrain-sweep {','.join(f'{x:g}' for x in args.terrain_sweep)}", f"--push {args.push:g}",
          f"--model-error {args.model_error:g}", f"--sweep-speed {args.sweep_speed:g}",
          f"--sweep-conditions {','.join(args.sweep_conditions)}"]
+    if getattr(args, "settings", None) is not None:
+        a.append(f"--settings {args.settings}")
     return "python -m cassie_control trials " + " ".join(a)
 
 
@@ -464,7 +480,13 @@ def main(args: argparse.Namespace) -> int:
         specs = []
         args.out = args.from_jsonl
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    with ProcessPoolExecutor(max_workers=args.workers) as pool, (open(os.devnull, "w") if args.from_jsonl else args.out.open("w")) as f:
+    base = None
+    if getattr(args, "settings", None) is not None:
+        from . import Controller
+        base = args.settings.read_text()
+        Controller(base)  # a clear error now, not in every worker
+    _set_base_settings(base)
+    with ProcessPoolExecutor(max_workers=args.workers, initializer=_set_base_settings, initargs=(base,)) as pool, (open(os.devnull, "w") if args.from_jsonl else args.out.open("w")) as f:
         futs = {pool.submit(run_trial, s): False for s in specs}
         futs.update({pool.submit(run_trial, s, True): True for s in trace_specs})
         it = as_completed(futs)
