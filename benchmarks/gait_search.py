@@ -7,11 +7,16 @@ settings-file changes, and per command (fell, time to fall, mean speed, strides 
 
     .venv/bin/python benchmarks/gait_search.py --seed 7 --n 70
 
-(2026-12-13: this command's survivor {rest_length 0.875, flight 0.106, stance 0.235, Raibert
-[0.252, 0.743], pelvis z Kd 8.67} became the shipped gait, with the command ramp kept at
-0.5 m/s² and the values rounded; `python -m cassie_control speed-table` and `trials` then checked
-the rounded settings. Robustness is not part of the search: check candidates with
-`python -m cassie_control trials --settings FILE --no-doc`.)
+(2026-12-13, not shipped: of this command's 6 survivors, {rest_length 0.875, flight 0.105,
+stance 0.235, Raibert [0.25, 0.75], pelvis z Kd 8.5} (rounded, command ramp kept at 0.5 m/s²) ran
+every speed-table command up to 2.5 m/s for 30 s, and without the projection fell in 6 of the 176
+trials of the campaign against 16 for the shipped gait (`python -m cassie_control trials --settings
+FILE --no-doc`, same seeds). It was not adopted because its peak joint rates in running are
+higher (toe, knee), closer to the robot binary's 20 rad/s velocity trip, which a 30 ms sensor
+dropout then tripped in `tests/python/test_bridge.py::test_watchdog_damps_then_resumes`, and
+because the estimator's contact detection, tuned on the shipped gait, loses accuracy on it
+(velocity RMS 0.050 / 0.070 m/s open / closed loop against 0.040 / 0.053). Robustness is not part
+of the search: check candidates with `python -m cassie_control trials --settings FILE --no-doc`.)
 """
 
 from __future__ import annotations

@@ -15,10 +15,9 @@ fn stand() -> (Vec<f64>, Vec<f64>) {
 #[test]
 fn shipped_settings_load_and_bad_settings_are_named() {
     let s = ControllerSettings::from_toml_str(DEFAULT_SETTINGS).expect("shipped settings");
-    // Tuned from the paper's 0.30 s, 0.10 s and [0.3, 0.6] (config/controller.toml says why).
-    assert_eq!(s.gait.stance_duration, 0.235);
-    assert_eq!(s.gait.flight_duration, 0.105);
-    assert_eq!(s.references.raibert.gains, [0.25, 0.75]);
+    assert_eq!(s.gait.stance_duration, 0.25); // tuned from the paper's 0.30 (config/controller.toml says why)
+    assert_eq!(s.gait.flight_duration, 0.10);
+    assert_eq!(s.references.raibert.gains, [0.3, 0.6]);
     for (bad, needle) in [
         ("[gait]\nstance_duration = -0.3\n", "stance_duration"),
         ("[osc]\nmu = 0.0\n", "mu"),
