@@ -85,11 +85,7 @@ impl Default for TickRecord {
 impl TickRecord {
     /// Clarabel solves this tick made (from `qp_path`: 0, 1 or 2).
     pub fn qp_path_solver_calls(&self) -> usize {
-        match self.qp_path {
-            0 => 0,
-            3 => 2,
-            _ => 1,
-        }
+        osc::SolvePath::from_code(self.qp_path).map_or(1, |p| p.solver_calls() as usize)
     }
 }
 

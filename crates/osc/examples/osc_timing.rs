@@ -8,7 +8,6 @@
 mod recorded;
 
 use dynamics::Data;
-use osc::SolvePath;
 use std::time::Instant;
 
 fn quantile(sorted: &[f64], p: f64) -> f64 {
@@ -50,14 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     return Err(format!("{speed} m/s: QP status {:?}", out.status).into());
                 }
                 times[s.mode].push(dt);
-                let path = osc.solve_path(s.stance());
-                let k = match path {
-                    SolvePath::Unconstrained => 0,
-                    SolvePath::WithoutInputLimits => 1,
-                    SolvePath::Full => 2,
-                    SolvePath::WithoutInputLimitsThenFull => 3,
-                };
-                paths[s.mode][k] += 1;
+                paths[s.mode][usize::from(osc.solve_path(s.stance()).code())] += 1;
             }
         }
         for (mode, name) in recorded::MODE_NAMES.iter().enumerate() {

@@ -61,15 +61,15 @@ impl Stance {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SolvePath {
     /// The unconstrained minimiser satisfied every constraint: no solver call.
-    Unconstrained,
+    Unconstrained = 0,
     /// The problem without the input box was solved and its solution satisfied the box: one
     /// (smaller) solver call.
-    WithoutInputLimits,
+    WithoutInputLimits = 1,
     /// The full problem was solved: one solver call.
-    Full,
+    Full = 2,
     /// The problem without the box was solved, violated it, and the full problem was solved:
     /// two solver calls.
-    WithoutInputLimitsThenFull,
+    WithoutInputLimitsThenFull = 3,
 }
 
 impl SolvePath {
@@ -81,13 +81,24 @@ impl SolvePath {
             SolvePath::WithoutInputLimitsThenFull => 2,
         }
     }
+    /// Every path, in [`code`](Self::code) order.
+    pub const ALL: [SolvePath; 4] =
+        [SolvePath::Unconstrained, SolvePath::WithoutInputLimits, SolvePath::Full, SolvePath::WithoutInputLimitsThenFull];
     /// A small code for logs: 0 unconstrained, 1 without input limits, 2 full, 3 both.
     pub fn code(self) -> u8 {
+        self as u8
+    }
+    /// The path of a log code, if it is one.
+    pub fn from_code(code: u8) -> Option<SolvePath> {
+        SolvePath::ALL.get(usize::from(code)).copied()
+    }
+    /// A snake_case name for exports and tables.
+    pub fn name(self) -> &'static str {
         match self {
-            SolvePath::Unconstrained => 0,
-            SolvePath::WithoutInputLimits => 1,
-            SolvePath::Full => 2,
-            SolvePath::WithoutInputLimitsThenFull => 3,
+            SolvePath::Unconstrained => "unconstrained",
+            SolvePath::WithoutInputLimits => "without_input_limits",
+            SolvePath::Full => "full",
+            SolvePath::WithoutInputLimitsThenFull => "without_input_limits_then_full",
         }
     }
 }
@@ -238,6 +249,14 @@ fn in_cones(cones: &[SupportedConeT<f64>], s: &[f64]) -> bool {
     true
 }
 
+/// x = y + x̄ into the kept copy `x_values` and the caller's `x`.
+fn store_solution<const NX: usize>(y: &[f64], shift: &[f64], x_values: &mut [f64], x: &mut nalgebra::SVector<f64, NX>) {
+    for k in 0..x_values.len() {
+        x_values[k] = y[k] + shift[k];
+        x[k] = x_values[k];
+    }
+}
+
 fn status_of(s: SolverStatus) -> QpStatus {
     match s {
         SolverStatus::Solved => QpStatus::Solved,
@@ -359,10 +378,7 @@ impl ModeProblem {
         if screen && in_cones(&self.cones, &self.b_values) {
             self.path = SolvePath::Unconstrained;
             self.y_values.fill(0.0);
-            for k in 0..n {
-                x[k] = self.shift[k];
-                self.x_values[k] = x[k];
-            }
+            store_solution(&self.y_values, &self.shift, &mut self.x_values, x);
             return (QpStatus::Solved, 0);
         }
         // (2) Friction only, if x̄ is inside the input box.
@@ -384,11 +400,8 @@ impl ModeProblem {
                     let inside = (0..NU).all(|k| sol.x[k] <= self.b_values[2 * k] && -sol.x[k] <= self.b_values[2 * k + 1]);
                     if status.is_usable() && inside && sol.x.iter().all(|v| v.is_finite()) {
                         self.path = SolvePath::WithoutInputLimits;
-                        for k in 0..n {
-                            self.y_values[k] = sol.x[k];
-                            x[k] = sol.x[k] + self.shift[k];
-                            self.x_values[k] = x[k];
-                        }
+                        self.y_values.copy_from_slice(&sol.x[..n]);
+                        store_solution(&self.y_values, &self.shift, &mut self.x_values, x);
                         return (status, iterations);
                     }
                 }
@@ -405,11 +418,8 @@ impl ModeProblem {
         let sol = &self.solver.solution;
         let status = status_of(sol.status);
         iterations += sol.iterations;
-        for k in 0..n {
-            self.y_values[k] = sol.x[k];
-            x[k] = sol.x[k] + self.shift[k];
-            self.x_values[k] = x[k];
-        }
+        self.y_values.copy_from_slice(&sol.x[..n]);
+        store_solution(&self.y_values, &self.shift, &mut self.x_values, x);
         if status.is_usable() && x.iter().any(|v| !v.is_finite()) {
             return (QpStatus::NumericalError, iterations);
         }

@@ -166,15 +166,7 @@ fn osc_problem_data<'py>(
         let d = export(py, &osc, stance)?;
         d.set_item("status", format!("{:?}", res.status))?;
         d.set_item("iterations", res.iterations)?;
-        d.set_item(
-            "path",
-            match osc.solve_path(stance) {
-                osc::SolvePath::Unconstrained => "unconstrained",
-                osc::SolvePath::WithoutInputLimits => "without_input_limits",
-                osc::SolvePath::Full => "full",
-                osc::SolvePath::WithoutInputLimitsThenFull => "without_input_limits_then_full",
-            },
-        )?;
+        d.set_item("path", osc.solve_path(stance).name())?;
         d.set_item("u", arr(py, res.u.as_slice()))?;
         d.set_item("mode", mode)?;
         d.set_item("alpha", alpha)?;
