@@ -96,6 +96,31 @@ def run_pair(binary: Path, tmp: Path, bridge_args: list[str], bin_args: list[str
     return b, r, logs.read(log), dict(np.load(rec))
 
 
+#: Runs of a falling test allowed when the machine starved the controller (see _starved).
+ATTEMPTS = 3
+
+
+def _starved(b: dict) -> bool:
+    """The bridge zeroed the input (no torques from the controller for Agility's 10 ms, counted in
+    simulated time) before the robot fell: the machine descheduled the controller, which no
+    controller survives (a 15 ms SIGSTOP of the binary makes Cassie fall), so the fall says
+    nothing about the control stack."""
+    return bool(b["fell"] and b["input_timeouts"] > 0 and b["first_input_timeout_at"] <= b["time_to_fall"])
+
+
+def _unless_starved(attempt):
+    """Runs ``attempt()`` (returning the bridge's JSON first) again, up to ATTEMPTS times, while the
+    bridge reports a fall that followed a starved controller; each such run is printed. A fall
+    without starvation is returned at once."""
+    for k in range(ATTEMPTS):
+        res = attempt()
+        if not _starved(res[0]):
+            return res
+        print(f"attempt {k + 1}: the controller was silent for {res[0]['max_command_gap'] * 1e3:.1f} ms "
+              f"before the fall: {json.dumps(res[0])}", file=sys.stderr)
+    return res
+
+
 def _events(log) -> list[tuple[float, str, str]]:
     s = log["/robot/safety"]
     return list(zip(s["t"].tolist(), list(s["event"]), list(s["reason"])))
@@ -110,9 +135,9 @@ def _opposes(tick, mask) -> bool:
 def test_end_to_end_10s_at_1mps(binary, tmp_path):
     # A stall of the simulator process itself (seen once in ~5 runs: 146 ms, with the machine
     # shared) would otherwise latch the restart rule (tested on its own below): allow 0.5 s.
-    b, r, log, rec = run_pair(binary, tmp_path, [], ["--restart-gap-ms", "500"], duration=10.0)
+    b, r, log, rec = _unless_starved(lambda: run_pair(binary, tmp_path, [], ["--restart-gap-ms", "500"], duration=10.0))
     print(json.dumps({"bridge": b, "binary": r}))
-    assert not b["fell"], b
+    assert not b["fell"], json.dumps({"bridge": b, "binary": r})
     assert b["mean_speed"] > 0.6, b
     lat = r["latency_us"]
     assert lat["n"] > 0.9 * 20000
@@ -268,16 +293,19 @@ def _free_udp_port() -> int:
 
 
 def test_udp_loopback_end_to_end_short(binary, tmp_path):
-    robot_addr, ctrl_addr = f"127.0.0.1:{_free_udp_port()}", f"127.0.0.1:{_free_udp_port()}"
-    robot = subprocess.Popen(_rt(0) + [str(binary), "--transport", "udp", "--udp-local", ctrl_addr, "--udp-robot", robot_addr,
-                                       "--speed", "1.0", "--arm-on-connect", "--duration", "4"],
-                             cwd=ROOT, stdout=subprocess.PIPE, text=True)
-    # _bridge starts with "--transport shm"; the later "--transport udp" wins (argparse).
-    b = _bridge("unused", ["--transport", "udp", "--udp-local", robot_addr, "--udp-peer", ctrl_addr], 2.5)
-    out, _ = robot.communicate(timeout=30)
-    assert robot.returncode == 0
-    r = json.loads(out.strip().splitlines()[-1])
-    assert not b["fell"], b
+    def attempt():
+        robot_addr, ctrl_addr = f"127.0.0.1:{_free_udp_port()}", f"127.0.0.1:{_free_udp_port()}"
+        robot = subprocess.Popen(_rt(0) + [str(binary), "--transport", "udp", "--udp-local", ctrl_addr, "--udp-robot",
+                                           robot_addr, "--speed", "1.0", "--arm-on-connect", "--duration", "4"],
+                                 cwd=ROOT, stdout=subprocess.PIPE, text=True)
+        # _bridge starts with "--transport shm"; the later "--transport udp" wins (argparse).
+        b = _bridge("unused", ["--transport", "udp", "--udp-local", robot_addr, "--udp-peer", ctrl_addr], 2.5)
+        out, _ = robot.communicate(timeout=30)
+        assert robot.returncode == 0
+        return b, json.loads(out.strip().splitlines()[-1])
+
+    b, r = _unless_starved(attempt)
+    assert not b["fell"], json.dumps({"bridge": b, "binary": r})
     assert r["packets"] > 4000 and r["bad"] == 0 and r["link"]["invalid"] == 0, r
 
 
@@ -336,3 +364,22 @@ def test_operator_cli_commands_the_speed(binary, tmp_path):
     bad = subprocess.run([str(COMMAND_CLI), "--shm-prefix", prefix, "--speed", "9", "--once", "--wait-ms", "10"],
                          capture_output=True, text=True, timeout=30)
     assert bad.returncode == 2 and "vx" in bad.stderr, bad.stderr
+
+
+def test_bridge_reports_a_starved_controller(binary, tmp_path):
+    # The binary stopped (SIGSTOP) for 40 ms: the bridge zeroes the input after 10 ms and says so,
+    # which is what _unless_starved reads.
+    prefix = f"test_{uuid.uuid4().hex[:12]}"
+    robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect",
+                                      "--duration", "4"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    bridge = subprocess.Popen(_rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm",
+                                       "--shm-prefix", prefix, "--duration", "2.0"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    time.sleep(1.2)
+    robot.send_signal(signal.SIGSTOP)
+    time.sleep(0.04)
+    robot.send_signal(signal.SIGCONT)
+    b = json.loads(bridge.communicate(timeout=60)[0].strip().splitlines()[-1])
+    robot.communicate(timeout=30)
+    assert b["input_timeouts"] >= 1 and 0.3 <= b["first_input_timeout_at"] <= 1.9, b
+    assert 0.03 <= b["max_command_gap"] <= 0.3, b
+    assert b["received"] > 3000, b

@@ -19,8 +19,10 @@ stream before it is the "without request" half of the robot's edge rule);
 ``--command-invalid-at T`` sends one invalid command (NaN speed) at T; ``--command-damp-at T`` a
 damp request.
 
-Prints one JSON line at exit: fell, time_to_fall, mean_speed (after 2 s), packets, commands
-received, overruns (steps more than 1 ms late; the clock then resynchronises, so the
+Prints one JSON line at exit: fell, time_to_fall, mean_speed (after 2 s), packets, received
+(controller packets), max_command_gap (longest silence of the controller, s of simulated time) and its end
+(max_command_gap_at),
+input_timeouts (times the input was zeroed for it) and first_input_timeout_at, overruns (steps more than 1 ms late; the clock then resynchronises, so the
 simulation falls behind the wall clock by the stalls instead of bursting), max_lag (longest). ``--record FILE.npz`` keeps the time series
 (t, pelvis position, applied torques, motor velocities, true heel-spring angles).
 """
@@ -146,7 +148,6 @@ def main(args: argparse.Namespace) -> int:
         if stop["now"] or time.perf_counter() - t_wait > args.start_timeout:
             print(json.dumps({"error": "no controller", "waited": time.perf_counter() - t_wait}))
             return 2
-    last_cmd_wall = time.perf_counter()
     u[:] = first
 
     n_steps = int(round(args.duration / SIM_DT))
@@ -156,6 +157,13 @@ def main(args: argparse.Namespace) -> int:
     max_lag = 0.0
     max_lag_at = None
     received = 1
+    # Agility's input timeout, counted in simulated time: a stall of the bridge itself pauses the
+    # simulation (and the packets the controller answers), so it is no silence of the controller.
+    last_cmd_t = 0.0
+    max_cmd_gap, max_cmd_gap_at = 0.0, None
+    input_timeouts = 0
+    first_input_timeout_at = None
+    timed_out = False
     sent = 0
     xs = []
     wall0 = wall_start = time.perf_counter()
@@ -169,13 +177,20 @@ def main(args: argparse.Namespace) -> int:
             break
         operator.step(t)
         got = link.recv_user_in(0.0)
-        now = time.perf_counter()
         if got is not None:
             u[:] = got
             received += 1
-            last_cmd_wall = now
-        elif now - last_cmd_wall > INPUT_TIMEOUT:
+            if t - last_cmd_t > max_cmd_gap:
+                max_cmd_gap, max_cmd_gap_at = t - last_cmd_t, t
+            last_cmd_t = t
+            timed_out = False
+        elif t - last_cmd_t > INPUT_TIMEOUT + 1e-9:
             u[:] = 0.0
+            if not timed_out:
+                timed_out = True
+                input_timeouts += 1
+                if first_input_timeout_at is None:
+                    first_input_timeout_at = t
         radio[8] = 1.0
         if _within(t, args.kill_at, args.kill_for) or _within(t, args.rearm_at, 0.02):
             radio[8] = 0.0
@@ -227,7 +242,11 @@ def main(args: argparse.Namespace) -> int:
         "sim_time": sim_time,
         "realtime_factor": sim_time / wall if wall > 0 else math.inf,
         "packets": sent,
-        "commands": received,
+        "received": received,
+        "max_command_gap": max_cmd_gap,
+        "max_command_gap_at": max_cmd_gap_at,
+        "input_timeouts": input_timeouts,
+        "first_input_timeout_at": first_input_timeout_at,
         "overruns": overruns,
         "max_lag": max_lag,
         "max_lag_at": max_lag_at,
