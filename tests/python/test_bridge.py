@@ -230,19 +230,23 @@ def _bridge(prefix: str, args: list[str], duration: float) -> dict:
 
 def test_radio_sticks_command_the_speed(binary, tmp_path):
     # No --speed on the binary: the command comes from the radio (channel 0 × 1.5 m/s).
-    prefix = f"test_{uuid.uuid4().hex[:12]}"
-    log = tmp_path / "robot.mcap"
-    robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--arm-on-connect",
-                                      "--log", str(log), "--duration", "3.5"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
-    b = _bridge(prefix, ["--speed", "0.75"], 2.0)
-    robot.communicate(timeout=30)
-    assert robot.returncode == 0
+    def attempt():
+        prefix = f"test_{uuid.uuid4().hex[:12]}"
+        log = tmp_path / f"robot_{prefix}.mcap"
+        robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--arm-on-connect",
+                                          "--log", str(log), "--duration", "3.5"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+        b = _bridge(prefix, ["--speed", "0.75"], 2.0)
+        robot.communicate(timeout=30)
+        assert robot.returncode == 0
+        return b, log
+
+    b, log = _unless_starved(attempt)
     tick = logs.read(log)["/robot/tick"]
     packets = np.array([s_ != "silence" for s_ in tick["seq"]])
     cmd = tick["command"][packets]
     assert len(cmd) > 3000
     assert np.allclose(cmd[:3000, 0], 0.75, atol=1e-6), cmd[:3000:500]
-    assert not b["fell"], b
+    assert not b["fell"], json.dumps(b)
 
 
 def test_bridge_restart_needs_rearm(binary, tmp_path):
