@@ -129,9 +129,9 @@ impl Controller {
             apply_gains(obj, g);
         }
         let osc = Osc::new(&cassie, settings.osc.clone(), objectives)?;
-        let fsm = Fsm::new(settings.gait.clone()).map_err(|e| ControllerError::Fsm(e.to_string()))?;
-        let filter = CommandFilter::new(settings.references.command.clone()).map_err(|e| ControllerError::Fsm(e.to_string()))?;
-        let heading = HeadingReference::new(settings.references.heading.clone()).map_err(|e| ControllerError::Fsm(e.to_string()))?;
+        let fsm = Fsm::new(settings.gait).map_err(|e| ControllerError::Fsm(e.to_string()))?;
+        let filter = CommandFilter::new(settings.references.command).map_err(|e| ControllerError::Fsm(e.to_string()))?;
+        let heading = HeadingReference::new(settings.references.heading).map_err(|e| ControllerError::Fsm(e.to_string()))?;
         let data = Data::new(&cassie.model);
         Ok(Controller {
             cassie,
@@ -343,8 +343,8 @@ impl Controller {
 
     /// Forgets the clock, filters and fallback state: the next step starts the gait anew.
     pub fn reset(&mut self) -> Result<(), ControllerError> {
-        self.fsm = Fsm::new(self.settings.gait.clone()).map_err(|e| ControllerError::Fsm(e.to_string()))?;
-        self.filter = CommandFilter::new(self.settings.references.command.clone()).map_err(|e| ControllerError::Fsm(e.to_string()))?;
+        self.fsm = Fsm::new(self.settings.gait).map_err(|e| ControllerError::Fsm(e.to_string()))?;
+        self.filter = CommandFilter::new(self.settings.references.command).map_err(|e| ControllerError::Fsm(e.to_string()))?;
         self.osc.reset();
         self.t_start = None;
         self.latched = [false; 2];

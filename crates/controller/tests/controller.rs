@@ -1,4 +1,5 @@
 //! The controller's settings, its behaviour on bad input, and its allocation count.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use controller::{Controller, ControllerSettings, DEFAULT_SETTINGS};
 use fsm::{Command, Mode};

@@ -1,6 +1,7 @@
 #![allow(missing_docs)] // criterion_group! generates undocumented items
 //! Criterion benches of the per-tick dynamics work on a recorded-like running state.
 //! Results and the command that produced them: docs/benchmarks.md.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use dynamics::{

@@ -56,7 +56,7 @@ pub fn mass_matrix_inverse<'a>(model: &Model, data: &'a mut Data) -> Result<&'a 
     // M = LᵀL in place (lower triangle of h), leaves first.
     for k in (0..n).rev() {
         let d = h[(k, k)];
-        if !(d > 0.0) || !d.is_finite() {
+        if !d.is_finite() || d <= 0.0 {
             return Err(StateError::NotPositiveDefinite { dof: k });
         }
         let a = d.sqrt();

@@ -1,4 +1,5 @@
 //! The algorithms never allocate: a counting global allocator around 10,000 calls of each.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use dynamics::{

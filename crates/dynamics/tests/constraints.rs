@@ -1,4 +1,5 @@
 //! Achilles-rod closures: residual at the stand keyframe, J_h and J̇_h v by finite differences.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use dynamics::{Data, distance_constraints, forward_kinematics, forward_kinematics_vel};

@@ -1,4 +1,5 @@
 //! Mass matrix: symmetry, positive definiteness, columns against RNEA, armature.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use dynamics::{Data, crba, rnea};

@@ -1,4 +1,5 @@
 //! Point and frame Jacobians and J̇·v against central finite differences.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use dynamics::{

@@ -1,4 +1,5 @@
 //! Every way a model file can be wrong gets a typed error naming what is wrong.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use dynamics::{Cassie, Data, Model, ModelBuildError, StateError, cassie, crba, nonlinear_effects};

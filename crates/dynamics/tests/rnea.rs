@@ -1,4 +1,5 @@
 //! Bias forces and gravity: physical identities (energy, potential, power) and RNEA = M a + h.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use dynamics::{Data, center_of_mass, crba, gravity, kinetic_energy, nonlinear_effects, rnea};

@@ -6,6 +6,7 @@
 //! off (every update solves the full QP), and double stance on a perturbed standing state.
 //! Per-update medians and tails: `cargo run --release -p osc --example osc_timing`.
 //! Results and commands: docs/benchmarks.md.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 #[path = "recorded.rs"]
 mod recorded;

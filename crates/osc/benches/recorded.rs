@@ -1,5 +1,6 @@
 //! OSC inputs recorded from simulated running (`benchmarks/record_osc_states.py` writes
 //! `running_states.jsonl`), and the shipped controller's OSC, for the bench and the timing example.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use osc::{Osc, OscInput, Reference, Stance};

@@ -22,7 +22,7 @@ pub mod settings;
 pub use clarabel;
 pub use error::{OscError, QpStatus};
 pub use objective::{ObjectiveKind, Reference, TrackingObjective};
-pub use osc::{Command, ObjectiveReport, Osc, OscInput, OscOutput, QpSolution};
+pub use osc::{Command, ObjectiveReport, Osc, OscInput, OscOutput, QpData, QpSolution};
 pub use qp::{SolvePath, Stance};
 pub use settings::{FrictionModel, OscSettings, ProjectionSettings};
 

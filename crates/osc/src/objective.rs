@@ -194,9 +194,9 @@ pub fn evaluate(
             let len = d.norm().max(1e-9);
             let u = d / len;
             dynamics::point_jacobian(model, data, body_a, &point_a, scratch)?;
-            let mut row = u.transpose() * &*scratch;
+            let mut row = u.transpose() * *scratch;
             dynamics::point_jacobian(model, data, body_b, &point_b, scratch)?;
-            row -= u.transpose() * &*scratch;
+            row -= u.transpose() * *scratch;
             out.jacobian.set_row(0, &row);
             let dv = point_velocity(model, data, body_a, &point_a)? - point_velocity(model, data, body_b, &point_b)?;
             let da = point_jdot_v(model, data, body_a, &point_a)? - point_jdot_v(model, data, body_b, &point_b)?;

@@ -21,6 +21,10 @@ use crate::qp::{ModeProblem, SolvePath, Stance};
 use crate::settings::OscSettings;
 use crate::{NH, NU, NV, NX_MAX, NY_MAX};
 
+/// One contact mode's condensed QP as the solver sees it: P (upper triangle, CSC values), q, A,
+/// b and the cones (see [`Osc::problem_data`]).
+pub type QpData<'a> = (&'a [f64], &'a [f64], &'a clarabel::algebra::CscMatrix<f64>, &'a [f64], &'a [clarabel::solver::SupportedConeT<f64>]);
+
 /// Inputs of one OSC update.
 #[derive(Debug, Clone, Copy)]
 pub struct OscInput<'a> {
@@ -223,10 +227,7 @@ impl Osc {
     /// (CSC order, dense upper pattern), q, and the constraints A y + s = b, s ∈ cones, in the
     /// solver's variable y = x − x̄ (see [`qp_shift`](Self::qp_shift) and the [`qp`](crate::qp)
     /// module docs). The condensed problem in x itself is ½xᵀPx + (q − P x̄)ᵀx, A x + s = b + A x̄.
-    pub fn problem_data(
-        &self,
-        stance: Stance,
-    ) -> (&[f64], &[f64], &clarabel::algebra::CscMatrix<f64>, &[f64], &[clarabel::solver::SupportedConeT<f64>]) {
+    pub fn problem_data(&self, stance: Stance) -> QpData<'_> {
         let pr = &self.problems[stance as usize];
         let (p, q, b) = pr.last_data();
         (p, q, &pr.a, b, &pr.cones)

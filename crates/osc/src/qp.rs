@@ -384,26 +384,27 @@ impl ModeProblem {
         // (2) Friction only, if x̄ is inside the input box.
         let n_box = 2 * NU;
         let mut iterations = 0;
-        if screen && self.b_values[..n_box].iter().all(|s| *s >= 0.0) {
-            if let Some(relaxed) = self.relaxed.as_mut() {
-                self.b_relaxed.copy_from_slice(&self.b_values[n_box..]);
-                if relaxed.update_P(&self.p_values).is_ok()
-                    && relaxed.update_q(&self.q_values).is_ok()
-                    && relaxed.update_b(&self.b_relaxed).is_ok()
-                {
-                    relaxed.solve();
-                    let sol = &relaxed.solution;
-                    iterations = sol.iterations;
-                    self.path = SolvePath::WithoutInputLimitsThenFull;
-                    let status = status_of(sol.status);
-                    // The box holds at y iff b_box − A_box y ≥ 0 row by row (rows +u_k, −u_k).
-                    let inside = (0..NU).all(|k| sol.x[k] <= self.b_values[2 * k] && -sol.x[k] <= self.b_values[2 * k + 1]);
-                    if status.is_usable() && inside && sol.x.iter().all(|v| v.is_finite()) {
-                        self.path = SolvePath::WithoutInputLimits;
-                        self.y_values.copy_from_slice(&sol.x[..n]);
-                        store_solution(&self.y_values, &self.shift, &mut self.x_values, x);
-                        return (status, iterations);
-                    }
+        if screen
+            && self.b_values[..n_box].iter().all(|s| *s >= 0.0)
+            && let Some(relaxed) = self.relaxed.as_mut()
+        {
+            self.b_relaxed.copy_from_slice(&self.b_values[n_box..]);
+            if relaxed.update_P(&self.p_values).is_ok()
+                && relaxed.update_q(&self.q_values).is_ok()
+                && relaxed.update_b(&self.b_relaxed).is_ok()
+            {
+                relaxed.solve();
+                let sol = &relaxed.solution;
+                iterations = sol.iterations;
+                self.path = SolvePath::WithoutInputLimitsThenFull;
+                let status = status_of(sol.status);
+                // The box holds at y iff b_box − A_box y ≥ 0 row by row (rows +u_k, −u_k).
+                let inside = (0..NU).all(|k| sol.x[k] <= self.b_values[2 * k] && -sol.x[k] <= self.b_values[2 * k + 1]);
+                if status.is_usable() && inside && sol.x.iter().all(|v| v.is_finite()) {
+                    self.path = SolvePath::WithoutInputLimits;
+                    self.y_values.copy_from_slice(&sol.x[..n]);
+                    store_solution(&self.y_values, &self.shift, &mut self.x_values, x);
+                    return (status, iterations);
                 }
             }
         }

@@ -1,5 +1,6 @@
 //! One OSC update (objectives, projection, QP data update, solve) after set-up: count heap
 //! allocations with a counting global allocator.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use osc::OscSettings;

@@ -4,6 +4,7 @@
 //! built from the data the Osc exposes after an update and solved by Clarabel directly, to tight
 //! tolerances. Its u, λ_c, v̇ (and λ_h, ε) must equal the condensed solution to the condensed
 //! solve's tolerance.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use clarabel::algebra::CscMatrix;

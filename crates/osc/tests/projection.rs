@@ -1,5 +1,6 @@
 //! The impact-invariant projection's defining property (paper eq. 9–11), and α = 0 is exactly the
 //! unprojected controller.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use nalgebra::{SMatrix, SVector};

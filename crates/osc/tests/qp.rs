@@ -1,5 +1,6 @@
 //! The QP's solution satisfies the authors' equations (dynamics, holonomic, contact), the friction
 //! constraint and the torque limits, on random states in every mode and both friction models.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
 use nalgebra::SVector;

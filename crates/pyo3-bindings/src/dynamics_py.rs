@@ -7,6 +7,9 @@ use pyo3::prelude::*;
 
 use crate::errors::{ModelError, UnknownNameError, mat_to_py, state_err, vec_of};
 
+/// A vector and a matrix returned to Python.
+type VecMat<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
+
 /// Cassie's rigid-body dynamics, from the shipped model or a given URDF.
 #[pyclass(module = "cassie_control")]
 pub struct Dynamics {
@@ -127,12 +130,7 @@ impl Dynamics {
     }
 
     /// World pose of a body or frame: (position (3,), rotation (3, 3)).
-    fn body_pose<'py>(
-        &mut self,
-        py: Python<'py>,
-        body: &str,
-        q: PyReadonlyArrayDyn<'py, f64>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)> {
+    fn body_pose<'py>(&mut self, py: Python<'py>, body: &str, q: PyReadonlyArrayDyn<'py, f64>) -> PyResult<VecMat<'py>> {
         let q = vec_of("q", &q, self.cassie.model.nq)?;
         let f = self.cassie.model.frame_index(body).ok_or_else(|| UnknownNameError::new_err(format!("unknown body or frame `{body}`")))?;
         dynamics::forward_kinematics(&self.cassie.model, &mut self.data, &q).map_err(state_err)?;
@@ -175,11 +173,7 @@ impl Dynamics {
     }
 
     /// Achilles-rod closures: (phi (2,) = rod length − 0.5012 m, J (2, nv)).
-    fn loop_closure<'py>(
-        &mut self,
-        py: Python<'py>,
-        q: PyReadonlyArrayDyn<'py, f64>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)> {
+    fn loop_closure<'py>(&mut self, py: Python<'py>, q: PyReadonlyArrayDyn<'py, f64>) -> PyResult<VecMat<'py>> {
         let q = vec_of("q", &q, self.cassie.model.nq)?;
         dynamics::forward_kinematics(&self.cassie.model, &mut self.data, &q).map_err(state_err)?;
         dynamics::distance_constraints(&self.cassie.model, &mut self.data).map_err(state_err)?;

@@ -22,14 +22,14 @@ use crate::errors::{CassieControlError, SettingsError, vec_of};
 
 enum Link {
     Shm(ShmRobot),
-    Udp(UdpRobot),
+    Udp(Box<UdpRobot>),
 }
 
 impl Link {
     fn t(&mut self) -> &mut dyn RobotTransport {
         match self {
             Link::Shm(l) => l,
-            Link::Udp(l) => l,
+            Link::Udp(l) => l.as_mut(),
         }
     }
 }
@@ -68,7 +68,7 @@ impl RobotLink {
             "udp" => {
                 let parse = |s: &str| s.parse::<SocketAddr>().map_err(|e| SettingsError::new_err(format!("{s}: {e}")));
                 let s = UdpSettings { local: parse(local)?, peer: parse(peer)?, source: None };
-                Link::Udp(UdpRobot::new(&s).map_err(|e| SettingsError::new_err(e.to_string()))?)
+                Link::Udp(Box::new(UdpRobot::new(&s).map_err(|e| SettingsError::new_err(e.to_string()))?))
             }
             other => return Err(SettingsError::new_err(format!("transport must be 'shm' or 'udp', got {other:?}"))),
         };
