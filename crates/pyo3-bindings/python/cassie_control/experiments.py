@@ -27,7 +27,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--out", type=Path, default=Path("out/speed_table.jsonl"))
     p.add_argument("--doc", type=Path, default=DOC, help="markdown file whose speed-table section is rewritten")
-    p.add_argument("--fig4", type=Path, default=Path("docs/fig4.png"), help="Fig. 4 PNG (1 m/s, logged run)")
+    p.add_argument("--fig4", type=Path, help="Fig. 4 PNG (1 m/s, logged run; default docs/fig4.png, or beside --out "
+                                             "with --no-doc, so a trial run never replaces the documented figure)")
     p.add_argument("--no-doc", action="store_true", help="do not touch the markdown file")
     p.add_argument("--settings", type=Path, help="controller settings TOML (default: the shipped config/controller.toml)")
 
@@ -104,8 +105,11 @@ def main(args: argparse.Namespace) -> int:
             r = fut.result()
             rows.append(r)
             f.write(json.dumps(r) + "\n")
+    if args.fig4 is None:
+        args.fig4 = args.out.with_suffix(".fig4.png") if args.no_doc else Path("docs/fig4.png")
     merit = fig4(args.fig4, settings=args.settings.read_text() if args.settings else None)
-    body = [f"Command: `python -m cassie_control speed-table --duration {args.duration:g}` "
+    flags = f" --settings {args.settings}" if args.settings else ""
+    body = [f"Command: `python -m cassie_control speed-table --duration {args.duration:g}{flags}` "
             f"({_dt.date.today().isoformat()}; {args.duration:g} s per run, speed command ramped at 0.5 m/s², "
             "speeds averaged after 2 s; settings: " + (f"`{args.settings}`" if args.settings else "the shipped `config/controller.toml`") + ").", "", table(rows), "",
             f"Fig. 4 reproduction (`{args.fig4}`, 1.0 m/s, 10 s, projection on): peak and RMS of "
