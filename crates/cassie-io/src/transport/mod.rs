@@ -4,6 +4,7 @@
 //!   `cassie_user_in_t`).
 //! - [`RobotTransport`]: the mirror, for the robot, a simulator bridge or a test.
 //! - [`command`]: the operator's command service ([`crate::CommandMsg`]), iceoryx2 or mock.
+//! - [`status`]: the robot binary's status for operators ([`crate::StatusMsg`]), iceoryx2.
 //!
 //! Every implementation keeps only the **newest** message on receive (as Agility's
 //! `get_newest_packet`), runs Agility's header arithmetic ([`HeaderState`]) on it, validates the
@@ -14,6 +15,7 @@
 pub mod command;
 pub mod mock;
 pub mod shm;
+pub mod status;
 pub mod udp;
 
 use crate::seq::{HeaderInfo, HeaderState, PacketHeader, SeqStatus};

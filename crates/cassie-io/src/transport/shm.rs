@@ -73,6 +73,10 @@ impl ShmSettings {
     pub fn command_name(&self) -> String {
         format!("{}/command", self.prefix)
     }
+    /// Name of the robot → operator status service ([`crate::StatusMsg`]).
+    pub fn status_name(&self) -> String {
+        format!("{}/status", self.prefix)
+    }
 }
 
 pub(crate) fn shm_err(op: &'static str) -> impl FnOnce(&dyn core::fmt::Debug) -> SetupError {
