@@ -133,6 +133,10 @@ pub struct Args {
     /// Stop after this many seconds (tests); otherwise run until SIGINT/SIGTERM.
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Publish the status for operators (`{shm-prefix}/status`: mode, damping reason, command,
+    /// counters, latency) every this many ms, from a thread of its own; 0 turns it off.
+    #[arg(long, default_value_t = 20.0)]
+    pub status_period_ms: f64,
 }
 
 /// `cassie-command`: sends operator commands to a running `cassie-control --command-source
@@ -140,7 +144,8 @@ pub struct Args {
 /// SIGINT/SIGTERM or --duration (then sends one zero-velocity command), or sends once with
 /// --once. --rearm sends a command without the request, then one with it (the edge the robot
 /// needs after a latch); --damp asks the robot to damp (latched until re-armed). Prints a JSON
-/// summary.
+/// summary. --status sends nothing: it prints the robot's newest status (`{shm-prefix}/status`)
+/// as one JSON line, or, with --duration, one line per status for that long.
 #[derive(Parser, Debug, Clone)]
 #[command(name = "cassie-command", version, about, long_about = None)]
 pub struct CommandArgs {
@@ -162,6 +167,9 @@ pub struct CommandArgs {
     /// Request damping (latched until re-armed).
     #[arg(long)]
     pub damp: bool,
+    /// Print the robot binary's status instead of sending (waits up to --wait-ms for one).
+    #[arg(long, conflicts_with_all = ["rearm", "damp", "once"])]
+    pub status: bool,
     /// Send once and exit (instead of streaming).
     #[arg(long)]
     pub once: bool,

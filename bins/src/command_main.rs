@@ -1,9 +1,11 @@
 //! `cassie-command`: the operator's command sender for `cassie-control --command-source
 //! service`. See `cassie-command --help`.
 
-use cassie_io::{CommandMsg, CommandPublisher, CommandSender, ShmSettings, validate_command};
+use cassie_io::{CommandMsg, CommandPublisher, CommandSender, ShmSettings, StatusSubscriber, validate_command};
 use cassie_robot::cli::CommandArgs;
+use cassie_robot::status::status_json;
 use clap::Parser;
+use std::io::Write as _;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -84,6 +86,43 @@ fn run(args: &CommandArgs, stop: &AtomicBool) -> Result<Sender, String> {
     Ok(s)
 }
 
+/// `--status`: prints the newest status (one line), or every new one for --duration s; returns
+/// how many were printed.
+fn watch(args: &CommandArgs, stop: &AtomicBool) -> Result<u64, String> {
+    let settings = ShmSettings::with_prefix(args.shm_prefix.clone());
+    let mut sub = StatusSubscriber::new(&settings).map_err(|e| format!("status service: {e}"))?;
+    let t0 = Instant::now();
+    let mut printed = 0u64;
+    loop {
+        if let Some(s) = sub.latest().map_err(|e| e.to_string())? {
+            // A closed stdout (`| head`) ends the watch quietly.
+            if writeln!(std::io::stdout().lock(), "{}", status_json(&s)).is_err() {
+                return Ok(printed);
+            }
+            printed += 1;
+            if args.duration.is_none() {
+                return Ok(printed);
+            }
+        }
+        let waited = t0.elapsed().as_secs_f64();
+        if stop.load(Ordering::Relaxed) || args.duration.is_some_and(|d| waited >= d) {
+            break;
+        }
+        if printed == 0 && args.duration.is_none() && waited * 1e3 > args.wait_ms {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    if printed == 0 {
+        return Err(format!(
+            "no status on {} (waited {:.0} ms): no robot binary publishing",
+            settings.status_name(),
+            t0.elapsed().as_secs_f64() * 1e3
+        ));
+    }
+    Ok(printed)
+}
+
 fn main() -> ExitCode {
     let args = CommandArgs::parse();
     let stop = Arc::new(AtomicBool::new(false));
@@ -92,6 +131,15 @@ fn main() -> ExitCode {
             eprintln!("cassie-command: cannot install the signal handler: {e}");
             return ExitCode::FAILURE;
         }
+    }
+    if args.status {
+        return match watch(&args, &stop) {
+            Ok(_) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("cassie-command: {e}");
+                ExitCode::from(2)
+            }
+        };
     }
     match run(&args, &stop) {
         Ok(s) => {

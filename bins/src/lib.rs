@@ -7,6 +7,7 @@
 //! * [`command`]: velocity commands and requests from the operator's command service.
 //! * [`robot_config`]: the per-robot settings file (joint calibration offsets).
 //! * [`timing`]: the latency histogram; [`records`]: the MCAP channels.
+//! * [`status`]: the status for operators (`{prefix}/status`), published off the control thread.
 #![warn(missing_docs)]
 
 pub mod cli;
@@ -17,4 +18,5 @@ pub mod robot;
 pub mod robot_config;
 pub mod run;
 pub mod safety;
+pub mod status;
 pub mod timing;

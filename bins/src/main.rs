@@ -7,6 +7,7 @@ use cassie_robot::robot::{CommandSource, Logs, Robot, RobotConfig};
 use cassie_robot::robot_config::RobotSettings;
 use cassie_robot::run::{LoopSettings, LoopStats, run};
 use cassie_robot::safety::{RearmSource, SafetySettings};
+use cassie_robot::status::{StatusSlot, StatusStats, StatusThread};
 use clap::Parser;
 use controller::{Controller, ControllerSettings};
 use estimator::{EstimatorSettings, StateEstimator};
@@ -84,7 +85,13 @@ fn build(args: &Args) -> Result<Robot, String> {
     Ok(robot)
 }
 
-fn summary(robot: &Robot, stats: &LoopStats, link: cassie_io::LinkStats, log: Option<Result<u64, String>>) -> String {
+fn summary(
+    robot: &Robot,
+    stats: &LoopStats,
+    link: cassie_io::LinkStats,
+    log: Option<Result<u64, String>>,
+    status: Option<StatusStats>,
+) -> String {
     let s = robot.histogram.summary();
     let c = robot.counters;
     let k = robot.commands.counters;
@@ -93,12 +100,13 @@ fn summary(robot: &Robot, stats: &LoopStats, link: cassie_io::LinkStats, log: Op
         Some(Ok(d)) => format!("{{\"dropped\":{d}}}"),
         Some(Err(e)) => format!("{{\"error\":{e:?}}}"),
     };
+    let status = status.map_or("null".to_string(), |s| format!("{{\"published\":{},\"errors\":{}}}", s.published, s.errors));
     format!(
         "{{\"ended_by\":\"{}\",\"latency_us\":{{\"n\":{},\"median\":{:.2},\"p99\":{:.2},\"p999\":{:.2},\"max\":{:.2},\"deadline\":{:.0},\"deadline_misses\":{}}},\
 \"packets\":{},\"bad\":{},\"invalid\":{},\"seq_bad\":{},\"estimator_bad\":{},\"controller_ticks\":{},\"qp_fallback\":{},\"clamped\":{},\
 \"watchdog\":{},\"damping_packets\":{},\"transport_errors\":{},\"link\":{{\"received\":{},\"lost\":{},\"superseded\":{},\"invalid\":{},\"repeated\":{},\"stale\":{}}},\
 \"commands\":{{\"accepted\":{},\"rejected\":{},\"stale\":{},\"timeouts\":{},\"rearm_requests\":{},\"damp_requests\":{},\"errors\":{},\"last_rejected\":\"{}\"}},\
-\"last_invalid\":\"{}\",\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{}}}",
+\"last_invalid\":\"{}\",\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{},\"status\":{}}}",
         stats.ended_by,
         s.n,
         s.median_us,
@@ -135,7 +143,8 @@ fn summary(robot: &Robot, stats: &LoopStats, link: cassie_io::LinkStats, log: Op
         robot.last_invalid,
         robot.supervisor.damping().map_or("", |r| r.as_str()),
         robot.time(),
-        log
+        log,
+        status
     )
 }
 
@@ -152,6 +161,27 @@ fn main() -> ExitCode {
         Ok(r) => r,
         Err(e) => {
             eprintln!("cassie-control: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let status = match args.status_period_ms {
+        p if p == 0.0 => None,
+        p if p.is_finite() && p > 0.0 => {
+            let slot = StatusSlot::new();
+            let settings = ShmSettings::with_prefix(args.shm_prefix.clone());
+            match StatusThread::spawn(&settings, slot.clone(), Duration::from_secs_f64(p * 1e-3)) {
+                Ok(t) => {
+                    robot.set_status_slot(slot.clone());
+                    Some((slot, t))
+                }
+                Err(e) => {
+                    eprintln!("cassie-control: {e}");
+                    return ExitCode::FAILURE;
+                }
+            }
+        }
+        p => {
+            eprintln!("cassie-control: --status-period-ms must be ≥ 0, got {p}");
             return ExitCode::FAILURE;
         }
     };
@@ -186,7 +216,11 @@ fn main() -> ExitCode {
             }
         }
     };
+    let status = status.map(|(slot, thread)| {
+        slot.mark_final();
+        thread.finish()
+    });
     let log = robot.finish_log();
-    println!("{}", summary(&robot, &stats, link, log));
+    println!("{}", summary(&robot, &stats, link, log, status));
     ExitCode::SUCCESS
 }

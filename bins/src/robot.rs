@@ -6,10 +6,12 @@ use crate::command::{CommandLatch, CommandReject, CommandSettings, TimeoutChange
 use crate::heel::HeelSolver;
 use crate::records::{RobotTick, SafetyEvent, Timing};
 use crate::safety::{DampReason, Mode, PacketFacts, SafetySettings, Supervisor, clamp_torques, damping_torques};
+use crate::status::StatusSlot;
 use crate::timing::Histogram;
 use cassie_io::model::{MEASURED, MOTOR_JOINT, NUM_MOTORS};
+use cassie_io::status::{FLAG_COMMAND_SERVICE, FLAG_CONTACT_LEFT, FLAG_CONTACT_RIGHT, FLAG_GOOD};
 use cassie_io::transport::command::COMMAND_QUEUE;
-use cassie_io::{CassieOut, CassieUserIn, CommandReceiver, HeaderInfo, JointOffsets, Received, SeqStatus, TransportError};
+use cassie_io::{CassieOut, CassieUserIn, CommandReceiver, HeaderInfo, JointOffsets, Received, SeqStatus, StatusMsg, TransportError};
 use controller::{Controller, TickRecord};
 use dynamics::{Data, forward_kinematics, point_position};
 use estimator::{EstimatorOutput, EstimatorStatus, SensorSample, StateEstimator};
@@ -129,7 +131,12 @@ pub struct Robot {
     last_record: RobotTick,
     /// Field of the last invalid packet ("" if none).
     pub last_invalid: &'static str,
+    status: Option<StatusSlot>,
+    status_msg: StatusMsg,
 }
+
+/// Packets between refreshes of the status's latency quantiles (a pass over the histogram).
+const STATUS_LATENCY_EVERY: u64 = 200;
 
 fn seq_name(s: SeqStatus) -> &'static str {
     match s {
@@ -172,6 +179,8 @@ impl Robot {
             t0: Instant::now(),
             last_record: RobotTick::EMPTY,
             last_invalid: "",
+            status: None,
+            status_msg: StatusMsg::default(),
         }
     }
 
@@ -188,6 +197,46 @@ impl Robot {
     fn event_str(&self, event: &'static str, reason: &'static str) {
         if let Some(l) = &self.logs {
             l.safety.log(self.log_ns(), &SafetyEvent { t: self.t, event, reason });
+        }
+    }
+
+    /// Where the status for operators goes: updated after every packet (see [`crate::status`]).
+    pub fn set_status_slot(&mut self, slot: StatusSlot) {
+        self.status = Some(slot);
+    }
+
+    /// The status of the last packet or silence, as published to operators.
+    pub fn status(&self) -> StatusMsg {
+        self.status_msg
+    }
+
+    /// Refreshes the status (damping `reason`, if damping) and stores it in the slot.
+    fn update_status(&mut self, mode: Mode, reason: Option<DampReason>, good: bool) {
+        let s = &mut self.status_msg;
+        s.t = self.t;
+        s.mode = mode as u32;
+        s.reason = if mode == Mode::Damping { reason.map_or(0, |r| r as u32) } else { 0 };
+        s.command = self.command;
+        s.packets = self.counters.packets;
+        s.bad = self.counters.bad;
+        s.watchdog = self.counters.watchdog;
+        s.controller_ticks = self.counters.controller_ticks;
+        s.qp_fallback = self.counters.qp_fallback;
+        s.commands_accepted = self.commands.counters.accepted;
+        s.commands_rejected = self.commands.counters.rejected;
+        if self.histogram.n.is_multiple_of(STATUS_LATENCY_EVERY) {
+            let h = self.histogram.summary();
+            s.latency_median_us = h.median_us;
+            s.latency_p999_us = h.p999_us;
+            s.deadline_misses = h.deadline_misses;
+        }
+        let contacts = self.est.map_or([false; 2], |e| e.contacts);
+        s.flags = u64::from(matches!(self.cfg.command, CommandSource::Service(_))) * FLAG_COMMAND_SERVICE
+            | u64::from(contacts[0]) * FLAG_CONTACT_LEFT
+            | u64::from(contacts[1]) * FLAG_CONTACT_RIGHT
+            | u64::from(good) * FLAG_GOOD;
+        if let Some(slot) = &self.status {
+            slot.store(s);
         }
     }
 
@@ -432,6 +481,7 @@ impl Robot {
             pelvis: self.est.map_or([0.0; 3], |e| [e.q[0], e.q[1], e.q[2]]),
             command: self.command,
         };
+        self.update_status(mode, self.supervisor.damping(), good);
         CassieUserIn::from_motor_torques_clamped(&tau)
     }
 
@@ -486,6 +536,7 @@ impl Robot {
             self.event(if reason == DampReason::Watchdog { "watchdog" } else { "damping" }, Some(reason));
             self.last_event = now_ev;
         }
+        self.update_status(Mode::Damping, Some(reason), false);
         CassieUserIn::from_motor_torques_clamped(&tau)
     }
 

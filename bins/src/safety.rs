@@ -41,20 +41,10 @@ pub enum DampReason {
 }
 
 impl DampReason {
-    /// Snake-case name (no allocation).
+    /// Snake-case name (no allocation): `cassie_io::status::REASON_NAMES` by code, the names of
+    /// the log and of the status service.
     pub fn as_str(self) -> &'static str {
-        match self {
-            Self::NotArmed => "not_armed",
-            Self::KillSwitch => "kill_switch",
-            Self::Watchdog => "watchdog",
-            Self::PeerRestart => "peer_restart",
-            Self::VelocityTrip => "velocity_trip",
-            Self::BadData => "bad_data",
-            Self::Shutdown => "shutdown",
-            Self::NotCalibrated => "not_calibrated",
-            Self::DriveFault => "drive_fault",
-            Self::OperatorDamp => "operator_damp",
-        }
+        cassie_io::status::REASON_NAMES[self as usize]
     }
 }
 

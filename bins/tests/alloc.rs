@@ -1,5 +1,5 @@
 //! Zero heap allocations in the binary's steady-state loop (receive, heel solve, estimator,
-//! controller, supervisor, clamp, publish, log), besides the one allocation per QP solve inside
+//! controller, supervisor, clamp, publish, log, status), besides the one allocation per QP solve inside
 //! Clarabel's timers (pinned by the controller's tests): counted with the workspace's counting
 //! allocator, armed on this thread only, over 1000 packets through the mock transport. The second
 //! test runs the same loop on the command service (iceoryx2 subscriber) with a command every 20
@@ -66,6 +66,10 @@ fn measure(command: CommandSource, commands: Option<(CommandSubscriber, CommandP
         offsets: cassie_io::JointOffsets::ZERO,
     };
     let mut robot = Robot::new(controller, estimator, cfg, Some(logs));
+    // The status for operators is updated after every packet (its publisher thread is not needed:
+    // the loop's part is the store into the slot).
+    let status = cassie_robot::status::StatusSlot::new();
+    robot.set_status_slot(status.clone());
     let mut publisher = None;
     if let Some((rx, tx)) = commands {
         robot.set_command_receiver(Box::new(rx));
@@ -127,6 +131,7 @@ fn measure(command: CommandSource, commands: Option<(CommandSubscriber, CommandP
         "{n} allocations over 1000 packets, {ticks} controller ticks and {solver_calls} QP solver calls (allowed: one per solver call)"
     );
     assert!(robot.supervisor.damping().is_none(), "{:?}", robot.supervisor.damping());
+    assert_eq!((status.load().packets, status.load().mode_name()), (3000, "running"), "the slot was updated in the counted loop");
     std::fs::remove_file(&path).ok();
     robot
 }

@@ -139,3 +139,52 @@ fn joint_offsets_reach_the_estimator() {
     let est0 = without.robot.estimate().expect("estimate");
     assert!((est0.q[7 + 3] - (stand[7 + 3] - 0.1)).abs() < 1e-6, "uncorrected: off by the offset");
 }
+
+#[test]
+fn the_status_slot_follows_the_supervisor_and_the_publisher_thread_delivers_it() {
+    use cassie_io::status::{FLAG_COMMAND_SERVICE, FLAG_FINAL, FLAG_GOOD};
+    use cassie_io::{ShmSettings, StatusSubscriber};
+    use cassie_robot::status::{StatusSlot, StatusThread};
+    use std::time::{Duration, Instant};
+
+    let mut r = rig(0.5, JointOffsets::ZERO);
+    let slot = StatusSlot::new();
+    r.robot.set_status_slot(slot.clone());
+    let settings = ShmSettings::with_prefix(format!("cassie_control_test/{}/status", std::process::id()));
+    let mut sub = StatusSubscriber::new(&settings).unwrap();
+    let thread = StatusThread::spawn(&settings, slot.clone(), Duration::from_millis(5)).unwrap();
+    let newest = |sub: &mut StatusSubscriber, pred: &dyn Fn(&cassie_io::StatusMsg) -> bool| {
+        let end = Instant::now() + Duration::from_secs(3);
+        loop {
+            if let Some(s) = sub.latest().unwrap()
+                && pred(&s)
+            {
+                return s;
+            }
+            assert!(Instant::now() < end, "no matching status published");
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    };
+
+    r.send(|s| CommandMsg::velocity(s, 0.8, 0.1, 0.0));
+    r.packets(200);
+    let s = slot.load();
+    assert_eq!((s.mode_name(), s.reason_name()), ("running", ""));
+    assert_eq!(s.command, [0.8, 0.1, 0.0]);
+    assert_eq!((s.packets, s.controller_ticks, s.commands_accepted), (200, r.robot.counters.controller_ticks, 1));
+    assert!(s.has(FLAG_COMMAND_SERVICE | FLAG_GOOD), "{s:?}");
+    assert!((s.t - r.robot.time()).abs() < 1e-12);
+    let p = newest(&mut sub, &|m| m.packets == 200);
+    assert!(p.seq >= 1 && p.mode_name() == "running", "{p:?}");
+
+    r.send(|s| CommandMsg::velocity(s, 0.8, 0.1, 0.0).with_damp());
+    r.packets(10);
+    assert_eq!((slot.load().mode_name(), slot.load().reason_name()), ("damping", "operator_damp"));
+    newest(&mut sub, &|m| m.reason_name() == "operator_damp" && m.packets == 210);
+
+    slot.mark_final();
+    let stats = thread.finish();
+    let last = newest(&mut sub, &|m| m.has(FLAG_FINAL));
+    assert_eq!((last.packets, last.reason_name(), last.seq), (210, "operator_damp", stats.published + stats.errors));
+    assert_eq!(stats.errors, 0);
+}

@@ -261,3 +261,28 @@ fn nothing_rearms_during_shutdown() {
         assert_eq!(s.on_packet(&facts(true)), Mode::Damping, "{source:?}");
     }
 }
+
+#[test]
+fn reason_names_are_the_status_service_codes() {
+    use cassie_robot::safety::DampReason::*;
+    let all = [NotArmed, KillSwitch, Watchdog, PeerRestart, VelocityTrip, BadData, Shutdown, NotCalibrated, DriveFault, OperatorDamp];
+    let names: Vec<&str> = all.iter().map(|r| r.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "not_armed",
+            "kill_switch",
+            "watchdog",
+            "peer_restart",
+            "velocity_trip",
+            "bad_data",
+            "shutdown",
+            "not_calibrated",
+            "drive_fault",
+            "operator_damp"
+        ]
+    );
+    for r in all {
+        assert_eq!(cassie_io::status::REASON_NAMES[r as usize], r.as_str());
+    }
+}
