@@ -231,10 +231,11 @@ impl Robot {
             s.deadline_misses = h.deadline_misses;
         }
         let contacts = self.est.map_or([false; 2], |e| e.contacts);
-        s.flags = u64::from(matches!(self.cfg.command, CommandSource::Service(_))) * FLAG_COMMAND_SERVICE
-            | u64::from(contacts[0]) * FLAG_CONTACT_LEFT
-            | u64::from(contacts[1]) * FLAG_CONTACT_RIGHT
-            | u64::from(good) * FLAG_GOOD;
+        let flag = |on: bool, f: u64| if on { f } else { 0 };
+        s.flags = flag(matches!(self.cfg.command, CommandSource::Service(_)), FLAG_COMMAND_SERVICE)
+            | flag(contacts[0], FLAG_CONTACT_LEFT)
+            | flag(contacts[1], FLAG_CONTACT_RIGHT)
+            | flag(good, FLAG_GOOD);
         if let Some(slot) = &self.status {
             slot.store(s);
         }
