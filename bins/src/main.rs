@@ -165,7 +165,7 @@ fn main() -> ExitCode {
         }
     };
     let status = match args.status_period_ms {
-        p if p == 0.0 => None,
+        0.0 => None,
         p if p.is_finite() && p > 0.0 => {
             let slot = StatusSlot::new();
             let settings = ShmSettings::with_prefix(args.shm_prefix.clone());
