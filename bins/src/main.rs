@@ -157,6 +157,10 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     }
+    if !(args.status_period_ms.is_finite() && args.status_period_ms >= 0.0) {
+        eprintln!("cassie-control: --status-period-ms must be ≥ 0, got {}", args.status_period_ms);
+        return ExitCode::FAILURE;
+    }
     let mut robot = match build(&args) {
         Ok(r) => r,
         Err(e) => {
@@ -166,7 +170,7 @@ fn main() -> ExitCode {
     };
     let status = match args.status_period_ms {
         0.0 => None,
-        p if p.is_finite() && p > 0.0 => {
+        p => {
             let slot = StatusSlot::new();
             let settings = ShmSettings::with_prefix(args.shm_prefix.clone());
             match StatusThread::spawn(&settings, slot.clone(), Duration::from_secs_f64(p * 1e-3)) {
@@ -179,10 +183,6 @@ fn main() -> ExitCode {
                     return ExitCode::FAILURE;
                 }
             }
-        }
-        p => {
-            eprintln!("cassie-control: --status-period-ms must be ≥ 0, got {p}");
-            return ExitCode::FAILURE;
         }
     };
     let ls = LoopSettings { duration: args.duration.map(Duration::from_secs_f64), ..LoopSettings::default() };

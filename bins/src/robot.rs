@@ -210,6 +210,12 @@ impl Robot {
         self.status_msg
     }
 
+    /// Refreshes the status from the supervisor without a packet (e.g. when the shutdown starts).
+    pub fn refresh_status(&mut self) {
+        let mode = if self.supervisor.damping().is_some() { Mode::Damping } else { self.last_event.0 };
+        self.update_status(mode, self.supervisor.damping(), false);
+    }
+
     /// Refreshes the status (damping `reason`, if damping) and stores it in the slot.
     fn update_status(&mut self, mode: Mode, reason: Option<DampReason>, good: bool) {
         let s = &mut self.status_msg;

@@ -122,6 +122,7 @@ pub fn run<T: ControllerTransport>(robot: &mut Robot, link: &mut T, s: &LoopSett
 pub fn shutdown<T: ControllerTransport>(robot: &mut Robot, link: &mut T, s: &LoopSettings, stats: &mut LoopStats) {
     robot.supervisor.trip(DampReason::Shutdown);
     robot.event("shutdown_damping", Some(DampReason::Shutdown));
+    robot.refresh_status();
     let t0 = Instant::now();
     let mut last_send = Instant::now();
     send(link, &robot.damping_command(), stats);

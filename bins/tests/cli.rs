@@ -50,3 +50,38 @@ fn the_operator_cli_parses_rearm_damp_and_negative_speeds() {
     let c = CommandArgs::try_parse_from(["cassie-command", "--shm-prefix", "x", "--rate-hz", "50", "--duration", "2"]).unwrap();
     assert_eq!((c.shm_prefix.as_str(), c.rate_hz, c.duration), ("x", 50.0, Some(2.0)));
 }
+
+#[test]
+fn status_excludes_sending_and_the_period_defaults_to_20_ms() {
+    assert_eq!(Args::try_parse_from(["cassie-control"]).unwrap().status_period_ms, 20.0);
+    assert!(CommandArgs::try_parse_from(["cassie-command", "--status"]).unwrap().status);
+    for send in ["--rearm", "--damp", "--once"] {
+        assert!(CommandArgs::try_parse_from(["cassie-command", "--status", send]).is_err(), "--status with {send}");
+    }
+}
+
+#[test]
+fn status_without_a_robot_binary_is_a_clear_error() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cassie-command"))
+        .args(["--shm-prefix", &format!("cassie_control_test/{}/no_robot", std::process::id()), "--status", "--wait-ms", "50"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no status on") && err.contains("no robot binary publishing"), "{err}");
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn a_negative_status_period_is_refused() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cassie-control"))
+        .args(["--shm-prefix", &format!("cassie_control_test/{}/neg", std::process::id()), "--status-period-ms=-1", "--duration", "0.1"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--status-period-ms must be ≥ 0, got -1"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -12,7 +12,9 @@ cores, without it the scheduler deschedules either for whole 4-10 ms slices.
 * radio-stick commands, restart of either process, and a short run over UDP on loopback;
 * the operator command service (``--command-source service``): a bridge restart latches until a
   re-arm command (an invalid command and a radio SA edge in between change nothing), and the
-  ``cassie-command`` CLI commands the speed.
+  ``cassie-command`` CLI commands the speed;
+* the status service (``StatusLink``, ``cassie-command --status``): running, the kill switch and
+  the final shutdown status, consistent with the binary's own summary.
 
 The binary runs with the default robot-out validation margin (0.2 rad): the model's joint ranges
 are the hardware's.
@@ -387,3 +389,49 @@ def test_bridge_reports_a_starved_controller(binary, tmp_path):
     assert b["input_timeouts"] >= 1 and 0.3 <= b["first_input_timeout_at"] <= 1.9, b
     assert 0.03 <= b["max_command_gap"] <= 0.3, b
     assert b["received"] > 3000, b
+
+
+def test_status_service_reports_running_the_kill_switch_and_the_shutdown(binary, tmp_path):
+    # An operator's view (StatusLink, and cassie-command --status) of a run with a 100 ms kill
+    # switch at 1.0 s (SA back to 1 is the re-arm edge), ended by SIGINT while the bridge runs.
+    from cassie_control import StatusLink
+    prefix = f"test_{uuid.uuid4().hex[:12]}"
+    link = StatusLink(prefix)
+    robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect"],
+                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    bridge = subprocess.Popen(_rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--shm-prefix", prefix,
+                                       "--duration", "3.0", "--kill-at", "1.0", "--kill-for", "0.1"],
+                              cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    seen, cli, interrupted = [], None, False
+    t0 = time.monotonic()
+    while bridge.poll() is None or robot.poll() is None:
+        s = link.latest()
+        if s is not None:
+            seen.append(s)
+        if cli is None and time.monotonic() - t0 > 0.8 and seen and seen[-1]["mode"] == "running":
+            cli = subprocess.run([str(COMMAND_CLI), "--shm-prefix", prefix, "--status"], capture_output=True, text=True, timeout=30)
+        if not interrupted and seen and seen[-1]["t"] > 2.2:
+            robot.send_signal(signal.SIGINT)  # while the bridge still runs: the shutdown answers its packets
+            interrupted = True
+        if time.monotonic() - t0 > 60:
+            robot.kill(), bridge.kill()
+            pytest.fail(f"no exit within 60 s; last status {seen[-1] if seen else None}")
+        time.sleep(0.003)
+    r = json.loads(robot.stdout.read().strip().splitlines()[-1])
+    s = link.latest()
+    if s is not None:
+        seen.append(s)
+    assert len(seen) > 50 and all(b["seq"] > a["seq"] for a, b in zip(seen, seen[1:])), [x["seq"] for x in seen][:20]
+    modes = [(x["t"], x["mode"], x["reason"]) for x in seen]
+    kill = [t for t, m, why in modes if why == "kill_switch"]
+    assert kill and 0.95 <= kill[0] <= 1.2, modes[::10]
+    assert any(m == "running" and t < kill[0] for t, m, _ in modes) and any(m == "running" and t > kill[-1] for t, m, _ in modes), modes[::10]
+    running = [x for x in seen if x["mode"] == "running"]
+    assert all(x["command"] == [1.0, 0.0, 0.0] and x["good"] for x in running), [x for x in running if x["command"] != [1.0, 0.0, 0.0] or not x["good"]][:3]
+    last = seen[-1]
+    assert last["final"] and last["mode"] == "damping" and last["reason"] == "shutdown", last
+    assert last["packets"] == r["packets"] and last["controller_ticks"] == r["controller_ticks"], (last, r)
+    assert r["status"]["errors"] == 0 and r["status"]["published"] >= len(seen), r["status"]
+    assert cli is not None and cli.returncode == 0, cli
+    c = json.loads(cli.stdout.strip().splitlines()[-1])
+    assert c["mode"] == "running" and c["packets"] > 0, c

@@ -3,7 +3,7 @@
 //! latency), published over the `{prefix}/status` iceoryx2 service
 //! ([`crate::transport::status`]) a few times per second.
 //!
-//! Plain data ([`StatusMsg`], `#[repr(C)]`, `Copy`, `ZeroCopySend`, 152 bytes, no padding). Codes
+//! Plain data ([`StatusMsg`], `#[repr(C)]`, `Copy`, `ZeroCopySend`, 136 bytes, no padding). Codes
 //! are small integers with names in [`MODE_NAMES`] and [`REASON_NAMES`], the names the robot
 //! binary writes in its MCAP log.
 // The `ZeroCopySend` derive expands to an `unsafe impl` of a marker trait; its soundness rests on
@@ -43,9 +43,10 @@ pub const FLAG_CONTACT_RIGHT: u64 = 1 << 3;
 /// Flag: the last packet was good (valid, in sequence, estimator healthy).
 pub const FLAG_GOOD: u64 = 1 << 4;
 
-/// One status sample of the robot binary (service `{prefix}/status`).
+/// One status sample of the robot binary (service `{prefix}/status`). The default is the state
+/// before the first packet: damping, not armed, every counter 0.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[type_name("cassie_io::StatusMsg/1")]
 pub struct StatusMsg {
     /// Publication counter of this binary (1, 2, …).
@@ -83,6 +84,34 @@ pub struct StatusMsg {
     pub flags: u64,
 }
 
+/// Mode code of damping (see [`MODE_NAMES`]).
+pub const MODE_DAMPING: u32 = 2;
+/// Reason code of "not armed" (see [`REASON_NAMES`]).
+pub const REASON_NOT_ARMED: u32 = 1;
+
+impl Default for StatusMsg {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            t: 0.0,
+            mode: MODE_DAMPING,
+            reason: REASON_NOT_ARMED,
+            command: [0.0; 3],
+            packets: 0,
+            bad: 0,
+            watchdog: 0,
+            controller_ticks: 0,
+            qp_fallback: 0,
+            commands_accepted: 0,
+            commands_rejected: 0,
+            latency_median_us: 0.0,
+            latency_p999_us: 0.0,
+            deadline_misses: 0,
+            flags: 0,
+        }
+    }
+}
+
 impl StatusMsg {
     /// The mode's name ("?" for an unknown code).
     pub fn mode_name(&self) -> &'static str {
@@ -106,8 +135,14 @@ mod tests {
     fn layout_has_no_padding() {
         let fields = 8 + 8 + 4 + 4 + 3 * 8 + 7 * 8 + 2 * 8 + 8 + 8;
         assert_eq!(core::mem::size_of::<StatusMsg>(), fields);
-        assert_eq!(core::mem::size_of::<StatusMsg>(), 152);
+        assert_eq!(core::mem::size_of::<StatusMsg>(), 136);
         assert_eq!(core::mem::align_of::<StatusMsg>(), 8);
+    }
+
+    #[test]
+    fn the_default_is_damping_not_armed() {
+        let s = StatusMsg::default();
+        assert_eq!((s.mode_name(), s.reason_name(), s.packets), ("damping", "not_armed", 0));
     }
 
     #[test]

@@ -6,11 +6,12 @@
 //!
 //! `cassie_control.CommandLink`: an operator's end of the command service (`{prefix}/command`),
 //! so tests and tools can drive `cassie-control --command-source service`.
+//! `cassie_control.StatusLink`: an operator's view of the robot binary's status (`{prefix}/status`).
 
 use cassie_io::model::{JointState, NUM_JOINTS};
 use cassie_io::{
     CassieOut, CommandLimits, CommandMsg, CommandPublisher, CommandSender, HeaderState, Imu, PacketHeader, RobotTransport, ShmRobot,
-    ShmSettings, TransportError, UdpRobot, UdpSettings, validate_command,
+    ShmSettings, StatusMsg, StatusSubscriber, TransportError, UdpRobot, UdpSettings, validate_command,
 };
 use numpy::{PyArray1, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
@@ -213,8 +214,63 @@ impl CommandLink {
     }
 }
 
+/// An operator's view of the robot binary's status: `StatusLink(prefix="cassie")`.
+/// `latest()` returns the newest status not read yet as a dict, or None: seq, t (s, the binary's
+/// packet clock), mode ("running", "fallback", "damping"), reason (damping reason, "" if none),
+/// command [vx, vy, yaw rate], packets, bad, watchdog, controller_ticks, qp_fallback,
+/// commands_accepted, commands_rejected, latency_median_us, latency_p999_us, deadline_misses,
+/// command_service, contacts [left, right], good, final (the binary's last status).
+#[pyclass(module = "cassie_control", unsendable)]
+pub struct StatusLink {
+    subscriber: StatusSubscriber,
+}
+
+fn status_dict<'py>(py: Python<'py>, s: &StatusMsg) -> PyResult<Bound<'py, PyDict>> {
+    use cassie_io::status::{FLAG_COMMAND_SERVICE, FLAG_CONTACT_LEFT, FLAG_CONTACT_RIGHT, FLAG_FINAL, FLAG_GOOD};
+    let d = PyDict::new(py);
+    d.set_item("seq", s.seq)?;
+    d.set_item("t", s.t)?;
+    d.set_item("mode", s.mode_name())?;
+    d.set_item("reason", s.reason_name())?;
+    d.set_item("command", s.command.to_vec())?;
+    d.set_item("packets", s.packets)?;
+    d.set_item("bad", s.bad)?;
+    d.set_item("watchdog", s.watchdog)?;
+    d.set_item("controller_ticks", s.controller_ticks)?;
+    d.set_item("qp_fallback", s.qp_fallback)?;
+    d.set_item("commands_accepted", s.commands_accepted)?;
+    d.set_item("commands_rejected", s.commands_rejected)?;
+    d.set_item("latency_median_us", s.latency_median_us)?;
+    d.set_item("latency_p999_us", s.latency_p999_us)?;
+    d.set_item("deadline_misses", s.deadline_misses)?;
+    d.set_item("command_service", s.has(FLAG_COMMAND_SERVICE))?;
+    d.set_item("contacts", vec![s.has(FLAG_CONTACT_LEFT), s.has(FLAG_CONTACT_RIGHT)])?;
+    d.set_item("good", s.has(FLAG_GOOD))?;
+    d.set_item("final", s.has(FLAG_FINAL))?;
+    Ok(d)
+}
+
+#[pymethods]
+impl StatusLink {
+    #[new]
+    #[pyo3(signature = (prefix="cassie"))]
+    fn new(prefix: &str) -> PyResult<Self> {
+        let subscriber = StatusSubscriber::new(&ShmSettings::with_prefix(prefix)).map_err(|e| SettingsError::new_err(e.to_string()))?;
+        Ok(Self { subscriber })
+    }
+
+    /// The newest status not read yet (dict), or None. Never blocks.
+    fn latest<'py>(&mut self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        match self.subscriber.latest().map_err(io_err)? {
+            Some(s) => Ok(Some(status_dict(py, &s)?)),
+            None => Ok(None),
+        }
+    }
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<RobotLink>()?;
     m.add_class::<CommandLink>()?;
+    m.add_class::<StatusLink>()?;
     Ok(())
 }
