@@ -100,7 +100,9 @@ fn summary(
         Some(Ok(d)) => format!("{{\"dropped\":{d}}}"),
         Some(Err(e)) => format!("{{\"error\":{e:?}}}"),
     };
-    let status = status.map_or("null".to_string(), |s| format!("{{\"published\":{},\"errors\":{}}}", s.published, s.errors));
+    let status = status.map_or("null".to_string(), |s| {
+        format!("{{\"published\":{},\"errors\":{},\"normal_policy\":{}}}", s.published, s.errors, s.normal_policy)
+    });
     format!(
         "{{\"ended_by\":\"{}\",\"latency_us\":{{\"n\":{},\"median\":{:.2},\"p99\":{:.2},\"p999\":{:.2},\"max\":{:.2},\"deadline\":{:.0},\"deadline_misses\":{}}},\
 \"packets\":{},\"bad\":{},\"invalid\":{},\"seq_bad\":{},\"estimator_bad\":{},\"controller_ticks\":{},\"qp_fallback\":{},\"clamped\":{},\

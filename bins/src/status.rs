@@ -9,6 +9,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
+use thread_priority::ThreadPriority;
+use thread_priority::unix::{NormalThreadSchedulePolicy, ThreadSchedulePolicy, set_thread_priority_and_policy, thread_native_id};
 
 /// The newest status, shared between the loop and the publisher thread.
 #[derive(Clone, Default)]
@@ -50,6 +52,8 @@ pub struct StatusStats {
     pub published: u64,
     /// Publications that failed (loan or send errors).
     pub errors: u64,
+    /// The thread runs under SCHED_OTHER (it dropped the real-time policy it inherited).
+    pub normal_policy: bool,
 }
 
 /// The publisher thread of `{prefix}/status`.
@@ -69,6 +73,14 @@ impl StatusThread {
         let handle = std::thread::Builder::new()
             .name("status".into())
             .spawn(move || {
+                // Threads inherit the binary's policy (SCHED_FIFO under `chrt`): this one must
+                // never compete with the control loop on its core, so it drops to SCHED_OTHER.
+                let demoted = set_thread_priority_and_policy(
+                    thread_native_id(),
+                    ThreadPriority::Min,
+                    ThreadSchedulePolicy::Normal(NormalThreadSchedulePolicy::Other),
+                )
+                .is_ok();
                 // iceoryx2 ports stay on the thread that created them.
                 let mut publisher = match StatusPublisher::new(&settings) {
                     Ok(p) => {
@@ -80,7 +92,7 @@ impl StatusThread {
                         return StatusStats::default();
                     }
                 };
-                let mut stats = StatusStats::default();
+                let mut stats = StatusStats { normal_policy: demoted, ..StatusStats::default() };
                 let mut publish = |stats: &mut StatusStats| {
                     let mut s = slot.load();
                     s.seq = stats.published + stats.errors + 1;

@@ -82,6 +82,8 @@ pub struct Controller {
     touchdown_detected: [f64; 2],
     /// Integral of the (sagittal, lateral) speed error in the yaw frame, times the gain (m/s).
     speed_correction: Vector2<f64>,
+    /// The filtered command of the previous tick (vx, vy), to hold the integral while it ramps.
+    last_cmd: Vector2<f64>,
     record: TickRecord,
 }
 
@@ -149,6 +151,7 @@ impl Controller {
             contact_last: [true; 2],
             touchdown_detected: [f64::NEG_INFINITY; 2],
             speed_correction: Vector2::zeros(),
+            last_cmd: Vector2::zeros(),
             record: TickRecord::default(),
         })
     }
@@ -275,10 +278,16 @@ impl Controller {
         let v_yaw = Vector2::new(yaw_t[(0, 0)] * v[0] + yaw_t[(0, 1)] * v[1], yaw_t[(1, 0)] * v[0] + yaw_t[(1, 1)] * v[1]);
         let k_i = comp.speed_integral_gain;
         let lim = comp.speed_integral_limit;
+        let cmd_v = Vector2::new(cmd.vx, cmd.vy);
         for a in 0..2 {
-            let err = [cmd.vx, cmd.vy][a] - v_yaw[a];
-            self.speed_correction[a] = (self.speed_correction[a] + k_i[a] * err * dt).clamp(-lim, lim);
+            // Conditional integration (anti-windup): the lag behind a ramping command is no steady
+            // error; integrated, it overshot the speed at the ramp's end (toe spin-up at push-off).
+            if (cmd_v[a] - self.last_cmd[a]).abs() <= 1e-12 {
+                let err = cmd_v[a] - v_yaw[a];
+                self.speed_correction[a] = (self.speed_correction[a] + k_i[a] * err * dt).clamp(-lim, lim);
+            }
         }
+        self.last_cmd = cmd_v;
         let v_des = Vector2::new(cmd.vx, cmd.vy) + self.speed_correction;
         let rs = &self.settings.references;
         for side in [Side::Left, Side::Right] {
@@ -350,6 +359,7 @@ impl Controller {
         self.latched = [false; 2];
         self.touchdown_detected = [f64::NEG_INFINITY; 2];
         self.speed_correction = Vector2::zeros();
+        self.last_cmd = Vector2::zeros();
         self.record = TickRecord::default();
         Ok(())
     }

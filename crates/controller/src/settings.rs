@@ -52,7 +52,8 @@ pub struct CompositionSettings {
     pub dt: f64,
     /// Integral gain (1/s) on the (sagittal, lateral) speed error, added to the velocity command
     /// the Raibert footstep sees: v_des' = v_des + k_i ∫(v_des − v) dt. It closes the steady-state
-    /// speed gap of the Raibert law (~20 % at 1 m/s without it). Default [0, 0] (the paper has none).
+    /// speed gap of the Raibert law (~20 % at 1 m/s without it). It integrates only while the
+    /// filtered command is constant (not during its ramps). Default [0, 0] (the paper has none).
     pub speed_integral_gain: [f64; 2],
     /// Bound of the integral's contribution (m/s). Default 1.0.
     pub speed_integral_limit: f64,
