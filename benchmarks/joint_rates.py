@@ -1,7 +1,8 @@
 """Peak joint rates in MuJoCo running, against the robot binary's velocity trip (20 rad/s).
 
 For each settings file and speed: one run of ``--duration`` s (speed command ramped as usual), the
-largest |q̇| of each measured joint after ``--after`` s, over both legs, and the largest of all.
+largest |q̇| of each measured joint after ``--after`` s, over both legs, and the largest of all;
+the mean forward speed after 2 s (achieved) and over the last 5 s (the steady state).
 The trip in the binary reads the same joints (motors, knee shin and tarsus from the encoders).
 
     .venv/bin/python benchmarks/joint_rates.py --settings config/controller.toml benchmarks/candidates/fast.toml
@@ -30,14 +31,18 @@ def peaks(settings: Path, speed: float, duration: float, after: float, overrides
         table, name = key.rsplit(".", 1)
         text = set_toml(text, table, name, value)
     peak = np.zeros(16)
+    late = []
 
     def on_tick(t, _c, d):
         if t > after:
             np.maximum(peak, np.abs(d.qvel[6:22]), out=peak)
+        if t > duration - 5.0:
+            late.append(float(d.qvel[0]))
 
     r = simulate(duration=duration, speed=speed, settings=text, on_tick=on_tick)
     per_joint = {n: round(float(max(peak[i], peak[8 + i])), 2) for i, n in enumerate(JOINTS) if MEASURED[i]}
     return {"settings": str(settings) + "".join(f" {o}" for o in overrides), "speed": speed, "fell": r.fell, "achieved": round(r.mean_speed, 3),
+            "last_5s": round(float(np.mean(late)), 3) if late else None,
             "max": max(per_joint.values()), "peak_rad_s": per_joint}
 
 
@@ -57,11 +62,12 @@ def main() -> None:
             rows.append(peaks(s, v, args.duration, args.after, args.set))
             print(json.dumps(rows[-1]), flush=True)
     names = [n for n, m in zip(JOINTS, MEASURED) if m]
-    print("\n| settings | command (m/s) | fell | achieved (m/s) | " + " | ".join(names) + " |")
-    print("|---|---|---|---|" + "---|" * len(names))
+    print("\n| settings | command (m/s) | fell | achieved (m/s) | last 5 s (m/s) | " + " | ".join(names) + " |")
+    print("|---|---|---|---|---|" + "---|" * len(names))
     for r in rows:
         rates = " | ".join("–" if r["fell"] else f"{r['peak_rad_s'][n]:.1f}" for n in names)
-        print(f"| `{r['settings']}` | {r['speed']:g} | {'yes' if r['fell'] else 'no'} | {r['achieved']:.2f} | {rates} |")
+        late = "–" if r["fell"] or r["last_5s"] is None else f"{r['last_5s']:.3f}"
+        print(f"| `{r['settings']}` | {r['speed']:g} | {'yes' if r['fell'] else 'no'} | {r['achieved']:.2f} | {late} | {rates} |")
 
 
 if __name__ == "__main__":

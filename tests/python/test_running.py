@@ -29,6 +29,20 @@ def test_runs_at_one_meter_per_second_with_flight_every_stride(run_1ms):
     assert r.qp_failures == 0
 
 
+def test_the_end_of_the_speed_ramp_keeps_joint_rates_far_from_the_trip(run_1ms):
+    # The 1 m/s command ramps until 2.0 s. With the speed integral unbounded during the ramp, the
+    # overshoot at its end spun the stance toe up to 12.8 rad/s at push-off (20.2 on the binary
+    # after a simulator stall: the 20 rad/s velocity trip). Bounded, the toe stays below 7 rad/s.
+    _, path = run_1ms
+    tick = logs.read(path)["/controller/tick"]
+    after = tick["t"] > 1.5
+    v = np.abs(tick["v"][after][:, 6:22])
+    toe = v[:, [7, 15]].max()
+    measured = np.delete(v, [6, 14], axis=1).max()  # all but the heel springs (not measured)
+    assert toe < 9.0, toe
+    assert measured < 15.0, measured
+
+
 def test_log_has_every_tick_and_is_consistent(run_1ms):
     r, path = run_1ms
     assert r.log_dropped == 0

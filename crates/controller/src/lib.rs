@@ -280,12 +280,13 @@ impl Controller {
         let lim = comp.speed_integral_limit;
         let cmd_v = Vector2::new(cmd.vx, cmd.vy);
         for a in 0..2 {
-            // Conditional integration (anti-windup): the lag behind a ramping command is no steady
-            // error; integrated, it overshot the speed at the ramp's end (toe spin-up at push-off).
-            if (cmd_v[a] - self.last_cmd[a]).abs() <= 1e-12 {
-                let err = cmd_v[a] - v_yaw[a];
-                self.speed_correction[a] = (self.speed_correction[a] + k_i[a] * err * dt).clamp(-lim, lim);
-            }
+            // Anti-windup: while the filtered command ramps, the lag behind it is no steady error;
+            // integrated without a bound it overshot the speed at the ramp's end (toe spin-up at
+            // push-off). During ramps the correction is held within a fraction of the command.
+            let err = cmd_v[a] - v_yaw[a];
+            let ramping = (cmd_v[a] - self.last_cmd[a]).abs() > 1e-12;
+            let bound = if ramping { (comp.speed_integral_ramp_fraction * cmd_v[a].abs()).min(lim) } else { lim };
+            self.speed_correction[a] = (self.speed_correction[a] + k_i[a] * err * dt).clamp(-bound, bound);
         }
         self.last_cmd = cmd_v;
         let v_des = Vector2::new(cmd.vx, cmd.vy) + self.speed_correction;

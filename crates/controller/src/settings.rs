@@ -52,11 +52,16 @@ pub struct CompositionSettings {
     pub dt: f64,
     /// Integral gain (1/s) on the (sagittal, lateral) speed error, added to the velocity command
     /// the Raibert footstep sees: v_des' = v_des + k_i ∫(v_des − v) dt. It closes the steady-state
-    /// speed gap of the Raibert law (~20 % at 1 m/s without it). It integrates only while the
-    /// filtered command is constant (not during its ramps). Default [0, 0] (the paper has none).
+    /// speed gap of the Raibert law (~20 % at 1 m/s without it); bounded during command ramps
+    /// (`speed_integral_ramp_fraction`). Default [0, 0] (the paper has none).
     pub speed_integral_gain: [f64; 2],
     /// Bound of the integral's contribution (m/s). Default 1.0.
     pub speed_integral_limit: f64,
+    /// While the filtered command ramps, the integral's contribution is held within this fraction
+    /// of the command (the Raibert law's steady gap is ~20 % of the speed). Default 0.1: with 1.0
+    /// (no bound) or 0.25 the toe spun up to 12.8 rad/s at push-off after the 1 m/s ramp in MuJoCo,
+    /// with 0.1 it stays at 6.7 (docs/experiments.md, "Speed integral during ramps").
+    pub speed_integral_ramp_fraction: f64,
 }
 
 impl Default for CompositionSettings {
@@ -70,6 +75,7 @@ impl Default for CompositionSettings {
             dt: 1e-3,
             speed_integral_gain: [0.0, 0.0],
             speed_integral_limit: 1.0,
+            speed_integral_ramp_fraction: 0.1,
         }
     }
 }
@@ -122,7 +128,9 @@ impl ControllerSettings {
         }
         if !(c.speed_integral_gain.iter().all(|x| finite(*x) && *x >= 0.0)
             && finite(c.speed_integral_limit)
-            && c.speed_integral_limit >= 0.0)
+            && c.speed_integral_limit >= 0.0
+            && finite(c.speed_integral_ramp_fraction)
+            && c.speed_integral_ramp_fraction >= 0.0)
         {
             return Err(ControllerError::Setting("controller.speed_integral_* must be finite and >= 0".into()));
         }
