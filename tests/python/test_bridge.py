@@ -287,7 +287,9 @@ def test_binary_restart_bridge_survives_and_new_binary_waits_for_arming(binary, 
     b = json.loads(b_out.strip().splitlines()[-1])
     assert b["sim_time"] >= 3.4, b  # the bridge ran through
     assert r2["packets"] > 500, r2
-    assert r2["final_reason"] in ("not_armed", "shutdown") and r2["controller_ticks"] > 0, r2
+    # Still damping at exit. A stall of the simulator of ≥ 50 ms during the second binary's second
+    # (seen once in CI) latches peer_restart on top of not_armed: as disarmed, so also accepted.
+    assert r2["final_reason"] in ("not_armed", "shutdown", "peer_restart") and r2["controller_ticks"] > 0, json.dumps({"binary": r2, "bridge": b})
     assert r2["damping_packets"] >= r2["packets"], r2  # never ran the controller's torques
 
 
