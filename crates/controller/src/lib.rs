@@ -82,8 +82,6 @@ pub struct Controller {
     touchdown_detected: [f64; 2],
     /// Integral of the (sagittal, lateral) speed error in the yaw frame, times the gain (m/s).
     speed_correction: Vector2<f64>,
-    /// The filtered command of the previous tick (vx, vy), to hold the integral while it ramps.
-    last_cmd: Vector2<f64>,
     record: TickRecord,
 }
 
@@ -151,7 +149,6 @@ impl Controller {
             contact_last: [true; 2],
             touchdown_detected: [f64::NEG_INFINITY; 2],
             speed_correction: Vector2::zeros(),
-            last_cmd: Vector2::zeros(),
             record: TickRecord::default(),
         })
     }
@@ -279,16 +276,15 @@ impl Controller {
         let k_i = comp.speed_integral_gain;
         let lim = comp.speed_integral_limit;
         let cmd_v = Vector2::new(cmd.vx, cmd.vy);
+        let ramping = self.filter.ramping();
         for a in 0..2 {
             // Anti-windup: while the filtered command ramps, the lag behind it is no steady error;
             // integrated without a bound it overshot the speed at the ramp's end (toe spin-up at
             // push-off). During ramps the correction is held within a fraction of the command.
             let err = cmd_v[a] - v_yaw[a];
-            let ramping = (cmd_v[a] - self.last_cmd[a]).abs() > 1e-12;
-            let bound = if ramping { (comp.speed_integral_ramp_fraction * cmd_v[a].abs()).min(lim) } else { lim };
+            let bound = if ramping[a] { (comp.speed_integral_ramp_fraction * cmd_v[a].abs()).min(lim) } else { lim };
             self.speed_correction[a] = (self.speed_correction[a] + k_i[a] * err * dt).clamp(-bound, bound);
         }
-        self.last_cmd = cmd_v;
         let v_des = Vector2::new(cmd.vx, cmd.vy) + self.speed_correction;
         let rs = &self.settings.references;
         for side in [Side::Left, Side::Right] {
@@ -360,7 +356,6 @@ impl Controller {
         self.latched = [false; 2];
         self.touchdown_detected = [f64::NEG_INFINITY; 2];
         self.speed_correction = Vector2::zeros();
-        self.last_cmd = Vector2::zeros();
         self.record = TickRecord::default();
         Ok(())
     }

@@ -282,3 +282,23 @@ fn lateral_rate_limit_is_separate_when_set() {
     let bad = fsm::CommandFilterSettings { max_lateral_accel: Some(0.0), ..Default::default() };
     assert!(fsm::CommandFilter::new(bad).is_err());
 }
+
+#[test]
+fn ramping_is_the_rate_limiter_moving_not_the_lowpass_tail() {
+    // 0.5 m/s² toward 1 m/s (vx) and 0.2 m/s² toward 0.1 m/s (vy): vy's ramp ends at 0.5 s, vx's
+    // at 2.0 s; the default low-pass (τ = 0.099 s) still moves the output after both.
+    let s = CommandFilterSettings { max_lateral_accel: Some(0.2), ..Default::default() };
+    let mut f = CommandFilter::new(s).unwrap();
+    let raw = Command { vx: 1.0, vy: 0.1, yaw_rate: 0.0 };
+    let mut seen = Vec::new();
+    for k in 1..=2100 {
+        f.update(1e-3, &raw).unwrap();
+        if [499, 501, 1999, 2001].contains(&k) {
+            seen.push((k, f.ramping()));
+        }
+    }
+    assert_eq!(seen, [(499, [true, true]), (501, [true, false]), (1999, [true, false]), (2001, [false, false])]);
+    assert!(f.output().vx < 1.0 - 1e-3, "the low-pass tail is still there: {}", f.output().vx);
+    f.reset(&Command::default()).unwrap();
+    assert_eq!(f.ramping(), [false, false]);
+}

@@ -68,6 +68,7 @@ pub struct CommandFilter {
     settings: CommandFilterSettings,
     limited: Command,
     output: Command,
+    raw: Command,
 }
 
 fn step_toward(from: f64, to: f64, max_step: f64) -> f64 {
@@ -85,7 +86,7 @@ impl CommandFilter {
     /// [`FsmError::InvalidSetting`] if `settings.validate()` fails.
     pub fn new(settings: CommandFilterSettings) -> Result<Self, FsmError> {
         settings.validate()?;
-        Ok(Self { settings, limited: Command::default(), output: Command::default() })
+        Ok(Self { settings, limited: Command::default(), output: Command::default(), raw: Command::default() })
     }
 
     /// Set the filter state to `command` (no ramp).
@@ -98,7 +99,15 @@ impl CommandFilter {
         }
         self.limited = *command;
         self.output = *command;
+        self.raw = *command;
         Ok(())
+    }
+
+    /// Whether the rate limiter is still moving toward the last raw command, per axis (vx, vy):
+    /// a ramp in progress (the low-pass's tail after it is not counted).
+    #[must_use]
+    pub fn ramping(&self) -> [bool; 2] {
+        [self.limited.vx != self.raw.vx, self.limited.vy != self.raw.vy]
     }
 
     /// The last filtered command.
@@ -120,6 +129,7 @@ impl CommandFilter {
             return Err(FsmError::NonFiniteInput("command"));
         }
         let s = &self.settings;
+        self.raw = *command;
         let lin = s.max_linear_accel * dt;
         self.limited = Command {
             vx: step_toward(self.limited.vx, command.vx, lin),
