@@ -12,7 +12,7 @@ stance 0.235, Raibert [0.25, 0.75], pelvis z Kd 8.5} (rounded, command ramp kept
 every speed-table command up to 2.5 m/s for 30 s, and without the projection fell in 6 of the 176
 trials of the campaign against 16 for the shipped gait (`python -m cassie_control trials --settings
 FILE --no-doc`, same seeds). It is kept as `benchmarks/candidates/fast.toml` and was not adopted because its toe
-passes the robot binary's 20 rad/s velocity trip at toe-off (36.3 rad/s at 2.0 m/s,
+passes the robot binary's 20 rad/s velocity trip at toe-off (34.5 rad/s at 2.0 m/s,
 `benchmarks/joint_rates.py`; the shipped gait stays below 8.3 rad/s once running), a 30 ms sensor
 dropout tripped it in `tests/python/test_bridge.py::test_watchdog_damps_then_resumes`, and
 because the estimator's contact detection, tuned on the shipped gait, loses accuracy on it

@@ -57,7 +57,7 @@ pub struct CompositionSettings {
     pub speed_integral_gain: [f64; 2],
     /// Bound of the integral's contribution (m/s). Default 1.0.
     pub speed_integral_limit: f64,
-    /// While the filtered command ramps, the integral's contribution is held within this fraction
+    /// While the command filter's rate limiter ramps, the integral's contribution is held within this fraction
     /// of the command (the Raibert law's steady gap is ~20 % of the speed). Default 0.1: with 1.0
     /// (no bound) or 0.25 the toe spun up to 12.8 rad/s at push-off after the 1 m/s ramp in MuJoCo,
     /// with 0.1 it stays at 6.7 (docs/experiments.md, "Speed integral during ramps").
