@@ -205,11 +205,6 @@ impl Robot {
         self.status = Some(slot);
     }
 
-    /// The status of the last packet or silence, as published to operators.
-    pub fn status(&self) -> StatusMsg {
-        self.status_msg
-    }
-
     /// Refreshes the status from the supervisor without a packet (e.g. when the shutdown starts).
     pub fn refresh_status(&mut self) {
         let mode = if self.supervisor.damping().is_some() { Mode::Damping } else { self.last_event.0 };
