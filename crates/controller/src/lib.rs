@@ -297,8 +297,10 @@ impl Controller {
                 refs[obj].y = s.position;
                 refs[obj].ydot = s.velocity;
                 refs[obj].yddot = s.acceleration;
+                self.record.swing[k] = Some(traj); // for the log's 3D view (crates/viz)
             } else {
                 refs[obj].y = self.liftoff[k];
+                self.record.swing[k] = None;
             }
             let span = (touch - lift).max(1e-3);
             refs[obj].weight_scale = ramp(comp.swing_weight_ramp, (t - lift) / span);

@@ -37,6 +37,9 @@ const SCHEMA: &str = r#"{
     "iterations": {"type": "integer", "description": "QP solver iterations (summed over solver calls)"},
     "qp_path": {"type": "integer", "description": "0 unconstrained optimum (no solver call), 1 without input limits, 2 full, 3 without limits then full"},
     "solve_time": {"type": "number", "description": "OSC update wall time (s)"},
+    "contact_forces": {"type": "array", "items": {"type": "number"}, "description": "QP contact forces (N, yaw frame): left front, left rear, right front, right rear x (x, y, z)"},
+    "swing_times": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}, "description": "swing spline knot times (s) [left, right] x 3; null: none"},
+    "swing_knots": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}, "description": "swing spline knots (m, yaw frame, relative to the pelvis): left liftoff, mid, target, then right; null: none"},
     "objectives": {"type": "object", "additionalProperties": {
       "type": "object",
       "properties": {
@@ -74,7 +77,19 @@ impl LogRecord for TickRecord {
             .u64("command_kind", u64::from(self.command_kind))
             .u64("iterations", u64::from(self.iterations))
             .u64("qp_path", u64::from(self.qp_path))
-            .f64("solve_time", self.solve_time);
+            .f64("solve_time", self.solve_time)
+            .f64s("contact_forces", &self.contact_forces);
+        let mut times = [[f64::NAN; 3]; 2];
+        let mut knots = [[f64::NAN; 3]; 6];
+        for (k, s) in self.swing.iter().enumerate() {
+            if let Some(s) = s {
+                times[k] = s.times();
+                for (j, p) in s.knots().iter().enumerate() {
+                    knots[3 * k + j] = [p.x, p.y, p.z];
+                }
+            }
+        }
+        o.f64_rows("swing_times", &times).f64_rows("swing_knots", &knots);
         o.end();
         // Re-open the object to append the nested objectives (JsonObject writes flat objects).
         out.pop();

@@ -1,6 +1,6 @@
 //! A fixed-size, `Copy` record of one tick: what the logs and plots need.
 
-use fsm::Command;
+use fsm::{Command, SwingTrajectory};
 use osc::{Osc, Reference};
 
 use crate::StepInfo;
@@ -59,6 +59,12 @@ pub struct TickRecord {
     pub solve_time: f64,
     /// Per objective, in `osc::cassie_objectives::index` order.
     pub objectives: [ObjectiveRecord; osc::cassie_objectives::index::COUNT],
+    /// The QP's contact forces [left front, left rear, right front, right rear] × (x, y, z), in
+    /// the pelvis yaw frame (N); zero for feet not in stance.
+    pub contact_forces: [f64; 12],
+    /// The swing-foot splines [left, right] of this tick (liftoff, mid and target knots relative
+    /// to the pelvis, in the pelvis yaw frame; the target is the Raibert footstep), if planned.
+    pub swing: [Option<SwingTrajectory>; 2],
 }
 
 impl Default for TickRecord {
@@ -78,6 +84,8 @@ impl Default for TickRecord {
             qp_path: 2,
             solve_time: 0.0,
             objectives: [ObjectiveRecord::default(); osc::cassie_objectives::index::COUNT],
+            contact_forces: [0.0; 12],
+            swing: [None; 2],
         }
     }
 }
@@ -136,6 +144,7 @@ impl TickRecord {
         self.iterations = info.iterations;
         self.qp_path = info.qp_path.code();
         self.solve_time = solve_time;
+        self.contact_forces.copy_from_slice(osc.solution().lambda_c.as_slice());
         for (k, (rep, r)) in osc.reports().iter().zip(refs).enumerate().take(self.objectives.len()) {
             let o = &mut self.objectives[k];
             if !rep.active {

@@ -11,7 +11,10 @@ pub enum LogError {
     InvalidSetting(&'static str),
     /// Two record types share a topic.
     #[error("topic `{0}` registered twice")]
-    DuplicateTopic(&'static str),
+    DuplicateTopic(String),
+    /// A [`crate::Tap`] could not serve a channel (e.g. the live server refused it).
+    #[error("tap: {0}")]
+    Tap(String),
     /// The log file could not be created.
     #[error("cannot create log file {path}: {source}")]
     Create {

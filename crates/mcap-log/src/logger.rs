@@ -9,8 +9,8 @@ use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::mpsc::{SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 
-use crate::writer::{self, ChannelStats, Counters, Drain, Item, McapWriter, Sink};
-use crate::{LogError, LogRecord, LoggerSettings};
+use crate::writer::{self, ChannelStats, Counters, Drain, Item, Output, Sink};
+use crate::{Encoder, JsonEncoder, LogError, LogRecord, LoggerSettings, Tap};
 
 /// Totals of a finished log.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -27,13 +27,13 @@ pub struct LogStats {
 ///
 /// [`Channel::log`] copies the record into the queue and returns; it never blocks, allocates,
 /// formats or makes a system call (the writer thread polls). It is `Send + Sync`.
-pub struct Channel<R: LogRecord> {
+pub struct Channel<R> {
     tx: SyncSender<Item<R>>,
     counters: Arc<Counters>,
     sequence: AtomicU32,
 }
 
-impl<R: LogRecord> Channel<R> {
+impl<R: Copy + Send + 'static> Channel<R> {
     /// Queues `record` with log time `t_ns` (nanoseconds; use one clock for every channel of a
     /// log, e.g. the controller's time since start). Returns `false`, and counts the record as
     /// dropped, when the queue is full or the writer has stopped.
@@ -94,11 +94,11 @@ impl<R: LogRecord> Channel<R> {
 /// # Ok::<(), mcap_log::LogError>(())
 /// ```
 pub struct LoggerBuilder {
-    path: PathBuf,
+    path: Option<PathBuf>,
     settings: LoggerSettings,
-    writer: McapWriter,
+    out: Output,
     sinks: Vec<Box<dyn Drain>>,
-    topics: Vec<&'static str>,
+    topics: Vec<String>,
 }
 
 impl LoggerBuilder {
@@ -115,19 +115,45 @@ impl LoggerBuilder {
     /// # Errors
     /// As [`LoggerBuilder::channel`]; [`LogError::InvalidSetting`] if `capacity` is 0.
     pub fn channel_with_capacity<R: LogRecord>(&mut self, capacity: usize) -> Result<Channel<R>, LogError> {
+        self.channel_with_encoder(capacity, JsonEncoder::new())
+    }
+
+    /// Registers record type `R` with an [`Encoder`] that turns each record into messages on
+    /// its [`Encoder::channels`] (on the writer thread), and writes its attachments now.
+    ///
+    /// # Errors
+    /// [`LogError::InvalidSetting`] if `capacity` is 0 or the encoder has no channel,
+    /// [`LogError::DuplicateTopic`], [`LogError::Mcap`], [`LogError::Tap`].
+    pub fn channel_with_encoder<R: Copy + Send + 'static, E: Encoder<R>>(
+        &mut self,
+        capacity: usize,
+        encoder: E,
+    ) -> Result<Channel<R>, LogError> {
         if capacity == 0 {
             return Err(LogError::InvalidSetting("capacity"));
         }
-        if self.topics.contains(&R::TOPIC) {
-            return Err(LogError::DuplicateTopic(R::TOPIC));
+        let specs = encoder.channels();
+        let Some(first) = specs.first() else {
+            return Err(LogError::InvalidSetting("encoder channels"));
+        };
+        let topic = first.topic.clone();
+        for (k, spec) in specs.iter().enumerate() {
+            if self.topics.contains(&spec.topic) || specs[..k].iter().any(|s| s.topic == spec.topic) {
+                return Err(LogError::DuplicateTopic(spec.topic.clone()));
+            }
         }
-        let channel_id = Sink::<R>::register(&mut self.writer)?;
+        let ids = specs.iter().map(|spec| self.out.register(spec)).collect::<Result<Vec<_>, _>>()?;
+        if let Some(w) = &mut self.out.mcap {
+            for a in encoder.attachments() {
+                w.attach(&mcap::Attachment { log_time: 0, create_time: 0, name: a.name, media_type: a.media_type, data: a.data.into() })?;
+            }
+        }
         // A bounded std channel is a preallocated ring of `capacity` slots: `try_send` only
         // writes a slot (checked by the counting-allocator test).
         let (tx, rx) = sync_channel(capacity);
         let counters = Arc::new(Counters::default());
-        self.sinks.push(Box::new(Sink { rx, channel_id, counters: Arc::clone(&counters), capacity }));
-        self.topics.push(R::TOPIC);
+        self.sinks.push(Box::new(Sink { rx, ids, encoder, topic, counters: Arc::clone(&counters), capacity }));
+        self.topics.extend(specs.into_iter().map(|s| s.topic));
         Ok(Channel { tx, counters, sequence: AtomicU32::new(0) })
     }
 
@@ -136,14 +162,17 @@ impl LoggerBuilder {
     /// # Errors
     /// [`LogError::Mcap`] if flushing fails, [`LogError::Spawn`] if the thread cannot start.
     pub fn start(self) -> Result<MultiLogger, LogError> {
-        let Self { path, settings, mut writer, sinks, .. } = self;
-        writer.flush()?; // a killed process leaves at least the header, schemas and channels
+        let Self { path, settings, mut out, sinks, .. } = self;
+        if let Some(w) = &mut out.mcap {
+            w.flush()?; // a killed process leaves at least the header, schemas and channels
+        }
         let stop = Arc::new(AtomicBool::new(false));
         let thread_stop = Arc::clone(&stop);
-        let name = format!("mcap-log {}", path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default());
+        let file = path.as_ref().and_then(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned());
+        let name = format!("mcap-log {}", file.as_deref().unwrap_or("(tap)"));
         let thread = std::thread::Builder::new()
             .name(name)
-            .spawn(move || writer::run(writer, sinks, settings, thread_stop))
+            .spawn(move || writer::run(out, sinks, settings, thread_stop))
             .map_err(LogError::Spawn)?;
         Ok(MultiLogger { thread: Some(thread), stop, path })
     }
@@ -154,7 +183,7 @@ impl LoggerBuilder {
 pub struct MultiLogger {
     thread: Option<JoinHandle<Result<Vec<ChannelStats>, LogError>>>,
     stop: Arc<AtomicBool>,
-    path: PathBuf,
+    path: Option<PathBuf>,
 }
 
 impl MultiLogger {
@@ -164,8 +193,20 @@ impl MultiLogger {
     /// [`LogError::InvalidSetting`], [`LogError::Create`], or [`LogError::Mcap`] if the header
     /// cannot be written.
     pub fn builder(path: impl AsRef<Path>, settings: LoggerSettings) -> Result<LoggerBuilder, LogError> {
+        Self::builder_with(Some(path.as_ref()), settings, None)
+    }
+
+    /// As [`MultiLogger::builder`], with an optional file (`None`: no file, e.g. only a live
+    /// view) and an optional [`Tap`] that sees every message written.
+    ///
+    /// # Errors
+    /// As [`MultiLogger::builder`].
+    pub fn builder_with(path: Option<&Path>, settings: LoggerSettings, tap: Option<Box<dyn Tap>>) -> Result<LoggerBuilder, LogError> {
         settings.validate()?;
-        let path = path.as_ref().to_path_buf();
+        let Some(path) = path else {
+            return Ok(LoggerBuilder { path: None, settings, out: Output { mcap: None, tap }, sinks: Vec::new(), topics: Vec::new() });
+        };
+        let path = path.to_path_buf();
         let file = File::create(&path).map_err(|source| LogError::Create { path: path.clone(), source })?;
         let mut out = BufWriter::with_capacity(1 << 16, file);
         out.flush().map_err(|source| LogError::Create { path: path.clone(), source })?;
@@ -179,12 +220,12 @@ impl MultiLogger {
             // with placeholder lengths).
             .disable_seeking(true);
         let writer = options.create(out)?;
-        Ok(LoggerBuilder { path, settings, writer, sinks: Vec::new(), topics: Vec::new() })
+        Ok(LoggerBuilder { path: Some(path), settings, out: Output { mcap: Some(writer), tap }, sinks: Vec::new(), topics: Vec::new() })
     }
 
-    /// The log file's path.
-    pub fn path(&self) -> &Path {
-        &self.path
+    /// The log file's path (`None` without a file).
+    pub fn path(&self) -> Option<&Path> {
+        self.path.as_deref()
     }
 
     /// Stops the writer after it has written every record queued so far, writes the summary and
@@ -232,7 +273,7 @@ impl Drop for MultiLogger {
 /// # std::fs::remove_file(&path).ok();
 /// # Ok::<(), mcap_log::LogError>(())
 /// ```
-pub struct Logger<R: LogRecord> {
+pub struct Logger<R> {
     channel: Channel<R>,
     inner: MultiLogger,
 }
@@ -245,6 +286,25 @@ impl<R: LogRecord> Logger<R> {
     pub fn create(path: impl AsRef<Path>, settings: LoggerSettings) -> Result<Self, LogError> {
         let mut builder = MultiLogger::builder(path, settings)?;
         let channel = builder.channel::<R>()?;
+        Ok(Self { channel, inner: builder.start()? })
+    }
+}
+
+impl<R: Copy + Send + 'static> Logger<R> {
+    /// A one-channel log whose records go through `encoder` (see
+    /// [`LoggerBuilder::channel_with_encoder`]), to an optional file and an optional [`Tap`].
+    ///
+    /// # Errors
+    /// As [`MultiLogger::builder_with`], [`LoggerBuilder::channel_with_encoder`] and
+    /// [`LoggerBuilder::start`].
+    pub fn with_encoder<E: Encoder<R>>(
+        path: Option<&Path>,
+        settings: LoggerSettings,
+        tap: Option<Box<dyn Tap>>,
+        encoder: E,
+    ) -> Result<Self, LogError> {
+        let mut builder = MultiLogger::builder_with(path, settings, tap)?;
+        let channel = builder.channel_with_encoder(settings.capacity, encoder)?;
         Ok(Self { channel, inner: builder.start()? })
     }
 

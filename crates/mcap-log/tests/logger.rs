@@ -98,7 +98,7 @@ fn typed_errors() {
     assert!(matches!(bad.validate(), Err(LogError::InvalidSetting("flush_every"))));
     let mut builder = MultiLogger::builder(&path, LoggerSettings::default()).expect("create");
     let _ticks = builder.channel::<TickRecord>().expect("ticks");
-    assert!(matches!(builder.channel::<TickRecord>(), Err(LogError::DuplicateTopic("/controller/tick"))));
+    assert!(matches!(builder.channel::<TickRecord>(), Err(LogError::DuplicateTopic(t)) if t == "/controller/tick"));
     assert!(matches!(builder.channel_with_capacity::<SettingsRecord>(0), Err(LogError::InvalidSetting("capacity"))));
     drop(builder);
     let missing = std::env::temp_dir().join("mcap-log-no-such-dir/x.mcap");

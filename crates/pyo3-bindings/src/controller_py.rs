@@ -13,6 +13,7 @@ use crate::errors::{ModelError, SettingsError, vec_of};
 pub struct Controller {
     inner: controller::Controller,
     log: Option<mcap_log::Logger<TickRecord>>,
+    live: Option<mcap_log::Logger<TickRecord>>,
 }
 
 fn status_name(s: osc::QpStatus) -> &'static str {
@@ -42,7 +43,7 @@ impl Controller {
         .map_err(|e| SettingsError::new_err(e.to_string()))?;
         let cassie = Cassie::shipped().map_err(|e| ModelError::new_err(e.to_string()))?;
         let inner = controller::Controller::new(cassie, s).map_err(|e| SettingsError::new_err(e.to_string()))?;
-        Ok(Controller { inner, log: None })
+        Ok(Controller { inner, log: None, live: None })
     }
 
     /// The shipped default settings (TOML text).
@@ -84,22 +85,50 @@ impl Controller {
         let v = vec_of("v", &v, 22)?;
         let cmd = fsm::Command { vx: command.0, vy: command.1, yaw_rate: command.2 };
         let (u, _) = self.inner.step(t, &q, &v, cmd, contacts.map(|(l, r)| [l, r]));
-        if let Some(log) = &self.log {
-            let t_ns = if t.is_finite() && t >= 0.0 { (t * 1e9) as u64 } else { 0 };
+        let t_ns = if t.is_finite() && t >= 0.0 { (t * 1e9) as u64 } else { 0 };
+        for log in self.log.iter().chain(self.live.iter()) {
             log.log(t_ns, self.inner.record());
         }
         Ok(PyArray1::from_slice(py, &u))
     }
 
-    /// Starts writing every tick's record to an MCAP file (topic `/controller/tick`, JSON
-    /// schema), from a writer thread; the tick only copies into a preallocated queue.
+    /// Starts writing every tick's record to an MCAP file from a writer thread (the tick only
+    /// copies into a preallocated queue): `/controller/tick` (JSON) and Foxglove's 3D channels
+    /// `/tf`, `/controller/scene`, `/robot_description`, the URDF attached (crate `viz`).
     fn open_log(&mut self, path: std::path::PathBuf) -> PyResult<()> {
         if self.log.is_some() {
             return Err(SettingsError::new_err("a log is already open; close_log() first"));
         }
-        let logger = mcap_log::Logger::<TickRecord>::create(&path, mcap_log::LoggerSettings::default())
+        let encoder = viz::TickEncoder::new().map_err(|e| ModelError::new_err(e.to_string()))?;
+        let logger = mcap_log::Logger::with_encoder(Some(&path), mcap_log::LoggerSettings::default(), None, encoder)
             .map_err(|e| SettingsError::new_err(format!("cannot open log {}: {e}", path.display())))?;
         self.log = Some(logger);
+        Ok(())
+    }
+
+    /// Serves the log's channels live over Foxglove's WebSocket protocol on 127.0.0.1:`port`
+    /// (0: any free port), `rate_hz` messages per second and channel; returns the port. The
+    /// server runs on its own thread; the tick only copies into a preallocated queue.
+    #[pyo3(signature = (port=8765, rate_hz=50.0))]
+    fn open_live(&mut self, port: u16, rate_hz: f64) -> PyResult<u16> {
+        if self.live.is_some() {
+            return Err(SettingsError::new_err("a live server is already open; close_live() first"));
+        }
+        let settings = viz::LiveSettings { port, rate_hz, ..viz::LiveSettings::default() };
+        let tap = viz::LiveTap::start(settings, None).map_err(|e| SettingsError::new_err(e.to_string()))?;
+        let port = tap.port();
+        let encoder = viz::TickEncoder::new().map_err(|e| ModelError::new_err(e.to_string()))?;
+        let logger = mcap_log::Logger::with_encoder(None, mcap_log::LoggerSettings::default(), Some(Box::new(tap)), encoder)
+            .map_err(|e| SettingsError::new_err(format!("live server: {e}")))?;
+        self.live = Some(logger);
+        Ok(port)
+    }
+
+    /// Stops the live server (after sending what is queued).
+    fn close_live(&mut self) -> PyResult<()> {
+        if let Some(live) = self.live.take() {
+            live.finish().map_err(|e| SettingsError::new_err(format!("live server: {e}")))?;
+        }
         Ok(())
     }
 

@@ -15,9 +15,6 @@ use pyo3::prelude::*;
 
 use errors::{CassieControlError, ModelError, SettingsError, ShapeError, UnknownNameError};
 
-/// Folder of the model files this extension was built from (the repository's `models/cassie`).
-const MODELS_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/cassie");
-
 /// The `cassie_control._native` module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -31,6 +28,5 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("UnknownNameError", m.py().get_type::<UnknownNameError>())?;
     m.add("ModelError", m.py().get_type::<ModelError>())?;
     m.add("SettingsError", m.py().get_type::<SettingsError>())?;
-    m.add("MODELS_DIR", MODELS_DIR)?;
     Ok(())
 }

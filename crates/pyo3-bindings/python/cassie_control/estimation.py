@@ -17,12 +17,11 @@ earlier, as on the robot where the estimator runs on the last sensor packet.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from . import Estimator
+from . import Estimator, config_path
 
 #: Per-sample IMU noise std (rad/s, m/s²) at 2 kHz: the filter's own noise model (controller-spec §5).
 GYRO_STD = 0.002
@@ -45,7 +44,7 @@ ENCODER_RATE_STD = 0.02
 #: contact's height: the rear site is at z = -5 +- 6 mm at touchdown in this model (soft contact).
 #: The estimator settings for our MuJoCo model, shipped as ``config/estimator.toml`` (why each
 #: value differs from the authors' is written there).
-MUJOCO_SETTINGS = (Path(__file__).resolve().parents[4] / "config" / "estimator.toml").read_text()
+MUJOCO_SETTINGS = config_path("estimator.toml").read_text()
 
 
 def roll_pitch_yaw(q: np.ndarray) -> np.ndarray:

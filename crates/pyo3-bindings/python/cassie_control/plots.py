@@ -1,4 +1,6 @@
-"""Plots of a run from its log arrays (``cassie_control.logs.read`` or ``Recorder.arrays()``).
+"""Plots of a run from its log arrays (``cassie_control.logs.read`` or ``Recorder.arrays()``), and
+the ``python -m cassie_control plot LOG.mcap`` command for any controller log (a Python run's or
+the robot binary's: its safety events, ``/robot/safety``, are marked on the time axis).
 
 Arrays: ``t`` (n,), ``mode`` (n,), ``alpha`` (n,), ``u`` (n, 10), ``q`` (n, 23), ``v`` (n, 22) and,
 per objective name, ``<name>.<field>`` (n, 3) for the fields of ``Controller.record()``.
@@ -6,6 +8,7 @@ per objective name, ``<name>.<field>`` (n, 3) for the fields of ``Controller.rec
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 import numpy as np
@@ -43,8 +46,9 @@ def feedback_merit(arrays: dict, names=("left_foot", "right_foot", "pelvis_rot")
     return out
 
 
-def plot_run(arrays: dict, path: str | Path, title: str = "") -> Path:
-    """Tracking errors, torques, and the Fig. 4-style feedback around impacts, in one PNG."""
+def plot_run(arrays: dict, path: str | Path, title: str = "", events: list[tuple[float, str]] | None = None) -> Path:
+    """Tracking errors, torques, and the Fig. 4-style feedback around impacts, in one PNG.
+    ``events``: (time s, label) marked on every panel (the robot binary's safety events)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -90,6 +94,11 @@ def plot_run(arrays: dict, path: str | Path, title: str = "") -> Path:
     ax[3].set_ylabel("|Kd(ẏ_des − ẏ)|")
     ax[3].set_xlabel("t (s)")
     ax[3].legend(loc="upper left", fontsize=7, ncol=3)
+    for te, label in events or []:
+        for a in ax:
+            a.axvline(te, color="C3", lw=1.0, ls="--", alpha=0.8)
+        ax[0].annotate(label, (te, 1.0), xycoords=("data", "axes fraction"), rotation=90, va="top", ha="right",
+                       fontsize=7, color="C3", xytext=(-2, -2), textcoords="offset points")
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -160,3 +169,45 @@ def plot_fig4(arrays: dict, path: str | Path, window: float = 0.1, warmup: float
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+# ------------------------------------------------------------------ python -m cassie_control plot
+def safety_events(data: dict) -> list[tuple[float, str]]:
+    """(t, "event: reason") of the robot binary's ``/robot/safety`` channel (empty if none)."""
+    safety = data.get("/robot/safety")
+    if not safety:
+        return []
+    t = np.asarray(safety.get("t", safety["log_time"]), dtype=float)
+    events = [str(e) for e in safety.get("event", [])]
+    reasons = [str(r) for r in safety.get("reason", [""] * len(events))]
+    return [(float(ti), f"{e}: {r}" if r else e) for ti, e, r in zip(t, events, reasons)]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("log", type=Path, help="an MCAP log (python -m cassie_control run --log, or cassie-control --log)")
+    p.add_argument("--out", type=Path, help="PNG to write (default: the log's name with .png)")
+    p.add_argument("--title", default="", help="figure title (default: the log's name)")
+
+
+def main(args: argparse.Namespace) -> int:
+    import sys
+    from . import logs
+    from .cli import BadInput
+    if not args.log.is_file():
+        raise BadInput(f"{args.log}: no such log file")
+    try:
+        data = logs.read(args.log)
+    except logs.LogReadError as e:
+        raise BadInput(f"{args.log}: {e}") from e
+    if not data:
+        raise BadInput(f"{args.log}: no controller messages (not an MCAP log of cassie-control?)")
+    tick = data.get("/controller/tick")
+    if not tick or "q" not in tick:
+        raise BadInput(f"{args.log}: no /controller/tick channel (topics: {', '.join(sorted(data)) or 'none'}); "
+                       "the controller never ran?")
+    arrays = {(k[len("objectives."):] if k.startswith("objectives.") else k): v for k, v in tick.items()}
+    events = safety_events(data)
+    out = args.out or args.log.with_suffix(".png")
+    plot_run(arrays, out, title=args.title or args.log.name, events=events)
+    print(f"plot: {out} ({len(arrays['t'])} ticks, {len(events)} safety events)", file=sys.stderr)
+    return 0

@@ -12,15 +12,16 @@ import sys
 import tomllib
 from pathlib import Path
 
-from . import sim
+from . import model_path, sim
+from .cli import BadInput, finite_float, nonnegative_float, port, positive_float
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--speed", type=float, default=1.0, help="sagittal speed command (m/s)")
-    p.add_argument("--lateral", type=float, default=0.0, help="lateral speed command (m/s, left +)")
-    p.add_argument("--yaw-rate", type=float, default=0.0, help="turning rate command (rad/s)")
-    p.add_argument("--duration", type=float, default=10.0, help="simulated time (s)")
-    p.add_argument("--warmup", type=float, default=2.0, help="speeds are averaged after this time (s)")
+    p.add_argument("--speed", type=finite_float, default=1.0, help="sagittal speed command (m/s)")
+    p.add_argument("--lateral", type=finite_float, default=0.0, help="lateral speed command (m/s, left +)")
+    p.add_argument("--yaw-rate", type=finite_float, default=0.0, help="turning rate command (rad/s)")
+    p.add_argument("--duration", type=positive_float, default=10.0, help="simulated time (s, > 0)")
+    p.add_argument("--warmup", type=nonnegative_float, default=2.0, help="speeds are averaged after this time (s)")
     p.add_argument("--no-projection", action="store_true", help="turn the impact-invariant projection off")
     p.add_argument("--projection", action="store_true", help="turn the impact-invariant projection on")
     p.add_argument("--settings", type=Path, help="controller settings TOML (default: config/controller.toml)")
@@ -29,36 +30,101 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="TOML or JSON table {controller name: model name} for joints and actuators of --model")
     p.add_argument("--log", type=Path, help="write every controller tick to this MCAP file")
     p.add_argument("--plot", type=Path, help="write tracking, torque and Fig. 4 feedback plots to this PNG")
-    p.add_argument("--video", type=Path, help="render an MP4 (needs an OpenGL platform, e.g. MUJOCO_GL=egl)")
+    p.add_argument("--video", type=Path, help="render an MP4 (headless: EGL is picked by itself; says which package is missing)")
+    p.add_argument("--live", type=port, nargs="?", const=8765, metavar="PORT",
+                   help="serve the log's channels live over Foxglove's WebSocket protocol on 127.0.0.1:PORT "
+                        "(default 8765; 0 = any free port, printed); works with or without --log")
+    p.add_argument("--live-rate", type=positive_float, default=50.0, metavar="HZ",
+                   help="messages per second and channel sent live (default 50; the log keeps every tick)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--estimator", action="store_true",
                    help="the controller sees the state estimator (noisy simulated IMU + encoders), not the true state; "
                         "prints the estimation errors (JSON) to stderr")
 
 
+def _read(option: str, path: Path) -> str:
+    try:
+        return path.read_text()
+    except OSError as e:
+        raise BadInput(f"{option} {path}: {e.strerror or e}") from e
+
+
 def _joint_map(path: Path | None) -> dict[str, str] | None:
     if path is None:
         return None
-    text = path.read_text()
-    table = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
-    if not all(isinstance(k, str) and isinstance(v, str) for k, v in table.items()):
-        raise SystemExit(f"--joint-map {path}: expected a flat table of names")
+    text = _read("--joint-map", path)
+    try:
+        table = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
+        raise BadInput(f"--joint-map {path}: not valid {'TOML' if path.suffix == '.toml' else 'JSON'}: {e}") from e
+    if not isinstance(table, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in table.items()):
+        raise BadInput(f"--joint-map {path}: expected a flat table of names {{controller name = model name}}")
     return table
 
 
+def _check_inputs(args: argparse.Namespace, settings: str | None, joint_map: dict[str, str] | None) -> None:
+    """Bad settings, model or joint map as :class:`BadInput` naming the option and file."""
+    from . import Controller, SettingsError
+    if settings is not None:
+        try:
+            Controller(settings=settings)
+        except SettingsError as e:
+            raise BadInput(f"--settings {args.settings}: {e}") from e
+    if args.model is not None:
+        import mujoco
+        if not args.model.is_file():
+            raise BadInput(f"--model {args.model}: no such file")
+        try:
+            m = mujoco.MjModel.from_xml_path(str(args.model))
+        except ValueError as e:
+            raise BadInput(f"--model {args.model}: MuJoCo cannot load it: {' '.join(str(e).split())}") from e
+        try:
+            sim.JointMap(m, joint_map)
+            sim.actuator_map(m, Controller().motor_names, joint_map)
+        except KeyError as e:
+            where = f" with --joint-map {args.joint_map}" if args.joint_map else " (give --joint-map)"
+            raise BadInput(f"--model {args.model}{where}: {e.args[0] if e.args else e}") from e
+    elif joint_map is not None:
+        raise BadInput("--joint-map needs --model")
+
+
+class _Live:
+    """``--live``: opens the controller's live server at its first tick (an ``on_tick`` hook)."""
+
+    def __init__(self, port: int, rate_hz: float):
+        self.port, self.rate_hz, self.ctrl = port, rate_hz, None
+
+    def __call__(self, t, ctrl, d) -> None:
+        if self.ctrl is None:
+            self.ctrl = ctrl
+            port = ctrl.open_live(self.port, self.rate_hz)
+            print(f"live: ws://127.0.0.1:{port} (Foxglove: Open connection → Foxglove WebSocket; "
+                  "layout docs/foxglove-layout.json)", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.ctrl is not None:
+            self.ctrl.close_live()
+
+
 def main(args: argparse.Namespace) -> int:
-    settings = args.settings.read_text() if args.settings else None
+    settings = _read("--settings", args.settings) if args.settings else None
+    joint_map = _joint_map(args.joint_map)
+    _check_inputs(args, settings, joint_map)
     hooks = []
     recorder = None
     if args.plot and not args.log:
         from .plots import Recorder
         recorder = Recorder()
         hooks.append(recorder)
+    live = None
+    if args.live is not None:
+        live = _Live(args.live, args.live_rate)
+        hooks.append(live)
     video = None
     if args.video:
         from .video import VideoWriter, VideoUnavailable
         try:
-            video = VideoWriter(args.video)
+            video = VideoWriter(args.video, model_file=args.model or model_path("mjcf"))
             hooks.append(video)
         except VideoUnavailable as e:
             print(f"--video: {e}; continuing without video", file=sys.stderr)
@@ -74,14 +140,18 @@ def main(args: argparse.Namespace) -> int:
     result = sim.simulate(duration=args.duration, speed=args.speed, lateral=args.lateral, yaw_rate=args.yaw_rate,
                           projection=False if args.no_projection else (True if args.projection else None),
                           settings=settings, model=args.model,
-                          joint_map=_joint_map(args.joint_map), on_tick=on_tick if hooks else None,
+                          joint_map=joint_map, on_tick=on_tick if hooks else None,
                           progress=not args.quiet, log=args.log, observer=observer, warmup=args.warmup)
+    if live is not None:
+        live.close()
     if observer is not None:
         print(f"estimator: {json.dumps(observer.summary())}", file=sys.stderr)
     if args.log:
         print(f"log: {args.log} ({result.log_dropped} records dropped)", file=sys.stderr)
     if video is not None:
-        video.close()
+        frames = video.close()
+        if frames:
+            print(f"video: {args.video} ({frames} frames)", file=sys.stderr)
     if args.plot:
         from .plots import arrays_from_log, feedback_merit, plot_run
         arrays = arrays_from_log(args.log) if args.log else recorder.arrays()
