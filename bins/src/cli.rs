@@ -75,9 +75,14 @@ pub struct Args {
     /// crate's hardware defaults).
     #[arg(long, default_value = "config/estimator.toml")]
     pub estimator_settings: PathBuf,
-    /// MCAP log file (the controller's ticks, per-packet records, safety events, timing).
+    /// MCAP log file (the controller's ticks with Foxglove's 3D channels, per-packet records,
+    /// safety events, timing).
     #[arg(long)]
     pub log: Option<PathBuf>,
+    /// Serve the log's channels live over Foxglove's WebSocket protocol on 127.0.0.1:PORT
+    /// (default 8765; 0 = any free port), from threads of their own (with or without --log).
+    #[arg(long, num_args = 0..=1, default_missing_value = "8765", value_name = "PORT")]
+    pub live: Option<u16>,
     /// Per-robot settings (TOML: joint calibration offsets; "none" = zeros).
     #[arg(long, default_value = "config/robot.toml")]
     pub robot_config: PathBuf,

@@ -8,11 +8,13 @@
 //! * [`robot_config`]: the per-robot settings file (joint calibration offsets).
 //! * [`timing`]: the latency histogram; [`records`]: the MCAP channels.
 //! * [`status`]: the status for operators (`{prefix}/status`), published off the control thread.
+//! * [`live`]: the log's channels (with Foxglove's 3D ones) to the file and/or `--live`.
 #![warn(missing_docs)]
 
 pub mod cli;
 pub mod command;
 pub mod heel;
+pub mod live;
 pub mod records;
 pub mod robot;
 pub mod robot_config;

@@ -3,7 +3,7 @@
 use cassie_io::{CommandSubscriber, JointOffsets, ShmController, ShmSettings, UdpController, UdpSettings};
 use cassie_robot::cli::{Args, CommandSourceKind, TransportKind};
 use cassie_robot::command::CommandSettings;
-use cassie_robot::robot::{CommandSource, Logs, Robot, RobotConfig};
+use cassie_robot::robot::{CommandSource, Robot, RobotConfig};
 use cassie_robot::robot_config::RobotSettings;
 use cassie_robot::run::{LoopSettings, LoopStats, run};
 use cassie_robot::safety::{RearmSource, SafetySettings};
@@ -11,7 +11,6 @@ use cassie_robot::status::{StatusSlot, StatusStats, StatusThread};
 use clap::Parser;
 use controller::{Controller, ControllerSettings};
 use estimator::{EstimatorSettings, StateEstimator};
-use mcap_log::{LoggerSettings, MultiLogger};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -58,22 +57,7 @@ fn build(args: &Args) -> Result<Robot, String> {
         Some(p) => RobotSettings::from_file(p).map_err(|e| format!("{}: {e}", p.display()))?.joint_offsets,
         None => JointOffsets::ZERO,
     };
-    let logs = match &args.log {
-        Some(path) => {
-            if let Some(dir) = path.parent() {
-                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-            }
-            let mut b =
-                MultiLogger::builder(path, LoggerSettings { capacity: 8192, ..LoggerSettings::default() }).map_err(|e| e.to_string())?;
-            let tick = b.channel().map_err(|e| e.to_string())?;
-            let robot = b.channel().map_err(|e| e.to_string())?;
-            let safety = b.channel_with_capacity(1024).map_err(|e| e.to_string())?;
-            let timing = b.channel_with_capacity(8).map_err(|e| e.to_string())?;
-            let logger = b.start().map_err(|e| e.to_string())?;
-            Some(Logs { tick, robot, safety, timing, logger })
-        }
-        None => None,
-    };
+    let logs = cassie_robot::live::open_logs(args.log.as_deref(), args.live)?;
     let cfg = RobotConfig { safety, command, deadline_ns: (args.deadline_us * 1000.0) as u64, offsets };
     let mut robot = Robot::new(controller, estimator, cfg, logs);
     if let CommandSource::Service(s) = command {

@@ -99,6 +99,7 @@ pub struct LoggerBuilder {
     out: Output,
     sinks: Vec<Box<dyn Drain>>,
     topics: Vec<String>,
+    on_start: Option<fn()>,
 }
 
 impl LoggerBuilder {
@@ -157,12 +158,19 @@ impl LoggerBuilder {
         Ok(Channel { tx, counters, sequence: AtomicU32::new(0) })
     }
 
+    /// Runs `f` first on the writer thread (e.g. to drop a real-time scheduling policy that the
+    /// thread would inherit from the control loop's).
+    pub fn on_writer_start(&mut self, f: fn()) -> &mut Self {
+        self.on_start = Some(f);
+        self
+    }
+
     /// Writes the schemas and channels to disk and spawns the writer thread.
     ///
     /// # Errors
     /// [`LogError::Mcap`] if flushing fails, [`LogError::Spawn`] if the thread cannot start.
     pub fn start(self) -> Result<MultiLogger, LogError> {
-        let Self { path, settings, mut out, sinks, .. } = self;
+        let Self { path, settings, mut out, sinks, on_start, .. } = self;
         if let Some(w) = &mut out.mcap {
             w.flush()?; // a killed process leaves at least the header, schemas and channels
         }
@@ -172,7 +180,12 @@ impl LoggerBuilder {
         let name = format!("mcap-log {}", file.as_deref().unwrap_or("(tap)"));
         let thread = std::thread::Builder::new()
             .name(name)
-            .spawn(move || writer::run(out, sinks, settings, thread_stop))
+            .spawn(move || {
+                if let Some(f) = on_start {
+                    f();
+                }
+                writer::run(out, sinks, settings, thread_stop)
+            })
             .map_err(LogError::Spawn)?;
         Ok(MultiLogger { thread: Some(thread), stop, path })
     }
@@ -204,7 +217,7 @@ impl MultiLogger {
     pub fn builder_with(path: Option<&Path>, settings: LoggerSettings, tap: Option<Box<dyn Tap>>) -> Result<LoggerBuilder, LogError> {
         settings.validate()?;
         let Some(path) = path else {
-            return Ok(LoggerBuilder { path: None, settings, out: Output { mcap: None, tap }, sinks: Vec::new(), topics: Vec::new() });
+            return Ok(LoggerBuilder { path: None, settings, out: Output { mcap: None, tap }, sinks: Vec::new(), topics: Vec::new(), on_start: None });
         };
         let path = path.to_path_buf();
         let file = File::create(&path).map_err(|source| LogError::Create { path: path.clone(), source })?;
@@ -220,7 +233,7 @@ impl MultiLogger {
             // with placeholder lengths).
             .disable_seeking(true);
         let writer = options.create(out)?;
-        Ok(LoggerBuilder { path: Some(path), settings, out: Output { mcap: Some(writer), tap }, sinks: Vec::new(), topics: Vec::new() })
+        Ok(LoggerBuilder { path: Some(path), settings, out: Output { mcap: Some(writer), tap }, sinks: Vec::new(), topics: Vec::new(), on_start: None })
     }
 
     /// The log file's path (`None` without a file).

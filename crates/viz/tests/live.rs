@@ -1,6 +1,7 @@
 //! A WebSocket client on 127.0.0.1 subscribes to every channel the live server advertises and
 //! receives at least one message on each (Foxglove's protocol: advertise, subscribe, binary
 //! message data with opcode 1), while a file-less logger feeds it tick records.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 
 mod common;
 

@@ -1,6 +1,7 @@
 //! The 3D channels read back from an MCAP file: schemas, encodings, one transform message per
 //! tick, frames = the URDF's links, transforms that compose to `dynamics`' placements, scene
 //! entities for the swing feet and the stance feet's forces, the URDF attachment.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 
 mod common;
 

@@ -43,7 +43,8 @@ def _gl_hint() -> str:
     if not ctypes.util.find_library("EGL"):
         return (f"MUJOCO_GL={gl}, and libEGL is not installed: apt-get install -y {EGL_PACKAGES} "
                 "(scripts/setup does this when run as root)")
-    return f"MUJOCO_GL={gl}; headless machines render with MUJOCO_GL=egl (libEGL is installed)"
+    return (f"MUJOCO_GL={gl}; headless machines render with MUJOCO_GL=egl (libEGL is installed), set before "
+            "MuJoCo is imported (importing cassie_control first sets it)")
 
 
 def render_model(model_file: str | Path | None, fallback):
@@ -62,7 +63,7 @@ def render_model(model_file: str | Path | None, fallback):
             spec.add_texture(name="viz_grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
                              rgb1=[0.32, 0.36, 0.4], rgb2=[0.25, 0.28, 0.32], mark=mujoco.mjtMark.mjMARK_EDGE,
                              markrgb=[0.85, 0.85, 0.85], width=256, height=256)
-            mat = spec.add_material(name="viz_grid", texrepeat=[2, 2], texuniform=True, reflectance=0.15)
+            mat = spec.add_material(name="viz_grid", texrepeat=[2, 2], texuniform=True)
             mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "viz_grid"
             for g in floors:
                 g.material = "viz_grid"
@@ -132,6 +133,10 @@ class VideoWriter:
         self.d.mocap_quat[:] = d.mocap_quat
         mujoco.mj_forward(self.m, self.d)  # positions, subtree CoM (the tracking camera), lights
         self.renderer.update_scene(self.d, camera=self.camera)
+        # Software rendering (Mesa via EGL) of a 640×480 frame: ~90 ms without shadows and
+        # reflections, ~440 ms with both (the shadow map dominates; measured 2026-12-17).
+        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
         self.writer.append_data(self.renderer.render())
         self.frames += 1
 

@@ -1,4 +1,5 @@
 //! Shared fixture: tick records of the real controller standing on the shipped keyframe.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 
 use controller::{Controller, ControllerSettings, DEFAULT_SETTINGS, TickRecord};
 use dynamics::Cassie;
