@@ -35,6 +35,9 @@ impl ChannelSpec {
     }
 }
 
+/// Where an [`Encoder`] sends each message: `emit(channel index, message bytes)`.
+pub type Emit<'a> = dyn FnMut(usize, &[u8]) -> Result<(), LogError> + 'a;
+
 /// An MCAP attachment written once, next to the channels (e.g. the robot's URDF).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct AttachmentSpec {
@@ -61,7 +64,7 @@ pub trait Encoder<R>: Send + 'static {
     /// # Errors
     /// Whatever `emit` returns (a write error); an encoder itself should skip what it cannot
     /// encode rather than fail the log.
-    fn encode(&mut self, record: &R, log_time: u64, emit: &mut dyn FnMut(usize, &[u8]) -> Result<(), LogError>) -> Result<(), LogError>;
+    fn encode(&mut self, record: &R, log_time: u64, emit: &mut Emit<'_>) -> Result<(), LogError>;
 }
 
 /// The default encoder: one JSON channel per [`LogRecord`] type ([`LogRecord::write_json`]).
@@ -86,7 +89,7 @@ impl<R: LogRecord> Encoder<R> for JsonEncoder {
     fn channels(&self) -> Vec<ChannelSpec> {
         vec![ChannelSpec::of_record::<R>()]
     }
-    fn encode(&mut self, record: &R, _log_time: u64, emit: &mut dyn FnMut(usize, &[u8]) -> Result<(), LogError>) -> Result<(), LogError> {
+    fn encode(&mut self, record: &R, _log_time: u64, emit: &mut Emit<'_>) -> Result<(), LogError> {
         self.buf.clear();
         record.write_json(&mut self.buf);
         emit(0, &self.buf)

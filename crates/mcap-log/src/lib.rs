@@ -9,7 +9,7 @@ mod record;
 mod settings;
 mod writer;
 
-pub use encoder::{AttachmentSpec, ChannelSpec, Encoder, JsonEncoder, Tap, string_message};
+pub use encoder::{AttachmentSpec, ChannelSpec, Emit, Encoder, JsonEncoder, Tap, string_message};
 pub use error::LogError;
 pub use json::{JsonObject, write_f64, write_f64s};
 pub use logger::{Channel, LogStats, Logger, LoggerBuilder, MultiLogger};

@@ -4,7 +4,7 @@ use controller::TickRecord;
 use dynamics::{Cassie, Data, forward_kinematics};
 use foxglove::Encode;
 use foxglove::messages::{FrameTransforms, SceneUpdate};
-use mcap_log::{AttachmentSpec, ChannelSpec, Encoder, JsonEncoder, LogError, string_message};
+use mcap_log::{AttachmentSpec, ChannelSpec, Emit, Encoder, JsonEncoder, LogError, string_message};
 
 use crate::tf::{LinkTree, stamp};
 use crate::{VizError, scene};
@@ -87,7 +87,7 @@ impl Encoder<TickRecord> for TickEncoder {
         vec![AttachmentSpec { name: "cassie.urdf".into(), media_type: "application/xml".into(), data: self.urdf.as_bytes().to_vec() }]
     }
 
-    fn encode(&mut self, r: &TickRecord, log_time: u64, emit: &mut dyn FnMut(usize, &[u8]) -> Result<(), LogError>) -> Result<(), LogError> {
+    fn encode(&mut self, r: &TickRecord, log_time: u64, emit: &mut Emit<'_>) -> Result<(), LogError> {
         if !self.described {
             self.buf.clear();
             string_message(self.urdf, &mut self.buf);
