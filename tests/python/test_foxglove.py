@@ -56,9 +56,12 @@ def test_channels_schemas_encodings_and_counts(run_log):
         attachments = list(reader.iter_attachments())
     ticks = [m.log_time for m in by_topic["/controller/tick"]]
     assert len(ticks) == 400
-    # One transform message (and one scene) per tick, at the tick's time.
+    # One transform message per tick, at the tick's time; a scene every 10 ms.
     assert [m.log_time for m in by_topic["/tf"]] == ticks
-    assert [m.log_time for m in by_topic["/controller/scene"]] == ticks
+    scenes = [m.log_time for m in by_topic["/controller/scene"]]
+    gaps = [b - a for a, b in zip(scenes, scenes[1:])]
+    assert set(scenes) <= set(ticks) and scenes[0] == ticks[0]
+    assert all(10_000_000 - 1_000 <= g <= 11_000_000 for g in gaps), gaps  # (t·1e9 truncated: ±1 ns)
     # Each transform message names every URDF link exactly once as a child frame (protobuf
     # field 3, length-delimited: tag byte 0x1a, length, UTF-8 name) and the root's parent `world`.
     names = links()

@@ -16,14 +16,19 @@ pub const SCENE_TOPIC: &str = "/controller/scene";
 /// Topic of the URDF (`std_msgs/String`, JSON), written once.
 pub const ROBOT_DESCRIPTION_TOPIC: &str = "/robot_description";
 
+/// The scene is written at most this often (ns of log time; 100 Hz): the plan changes slowly, and
+/// a scene every 1 kHz tick doubled the log (1.7 kB a message).
+pub const SCENE_PERIOD_NS: u64 = 10_000_000;
+
 /// Channel indices, in [`Encoder::channels`] order.
 const TICK: usize = 0;
 const TF: usize = 1;
 const SCENE: usize = 2;
 const DESCRIPTION: usize = 3;
 
-/// Encodes each [`TickRecord`] as `/controller/tick` (JSON), `/tf` and `/controller/scene`
-/// (protobuf, Foxglove's schemas), and `/robot_description` once; attaches `cassie.urdf`.
+/// Encodes each [`TickRecord`] as `/controller/tick` (JSON) and `/tf` (protobuf, Foxglove's
+/// schema), every [`SCENE_PERIOD_NS`] as `/controller/scene` too, and `/robot_description` once;
+/// attaches `cassie.urdf`.
 /// Kinematics: the shipped model (the controller's own), from the record's q.
 pub struct TickEncoder {
     json: JsonEncoder,
@@ -32,6 +37,7 @@ pub struct TickEncoder {
     tree: LinkTree,
     urdf: &'static str,
     described: bool,
+    last_scene: Option<u64>,
     buf: Vec<u8>,
 }
 
@@ -45,7 +51,7 @@ impl TickEncoder {
         let urdf = dynamics::cassie::SHIPPED_URDF;
         let tree = LinkTree::new(urdf, &cassie.model)?;
         let data = Data::new(&cassie.model);
-        Ok(Self { json: JsonEncoder::new(), cassie, data, tree, urdf, described: false, buf: Vec::with_capacity(16 * 1024) })
+        Ok(Self { json: JsonEncoder::new(), cassie, data, tree, urdf, described: false, last_scene: None, buf: Vec::with_capacity(16 * 1024) })
     }
 
     /// The URDF link names (the `/tf` child frames).
@@ -105,9 +111,12 @@ impl Encoder<TickRecord> for TickEncoder {
             if tf.encode(&mut self.buf).is_ok() {
                 emit(TF, &self.buf)?;
             }
-            self.buf.clear();
-            if scene::scene(r, &self.cassie, &self.data, t).encode(&mut self.buf).is_ok() {
-                emit(SCENE, &self.buf)?;
+            if self.last_scene.is_none_or(|t0| log_time < t0 || log_time - t0 >= SCENE_PERIOD_NS) {
+                self.last_scene = Some(log_time);
+                self.buf.clear();
+                if scene::scene(r, &self.cassie, &self.data, t).encode(&mut self.buf).is_ok() {
+                    emit(SCENE, &self.buf)?;
+                }
             }
         }
         Ok(())

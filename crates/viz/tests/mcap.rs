@@ -67,11 +67,12 @@ fn channels_schemas_and_encodings() {
     for (topic, (name, senc, menc)) in want {
         assert_eq!(r.channels[topic], (name.to_string(), senc.to_string(), menc.to_string()), "{topic}");
     }
-    // One transform and one scene message per tick, at the tick's log time; the URDF once.
+    // One transform message per tick, at the tick's log time; a scene every 10 ms; the URDF once.
     let ticks: Vec<u64> = r.messages["/controller/tick"].iter().map(|m| m.0).collect();
     assert_eq!(ticks.len(), 20);
     assert_eq!(r.messages["/tf"].iter().map(|m| m.0).collect::<Vec<_>>(), ticks);
-    assert_eq!(r.messages["/controller/scene"].iter().map(|m| m.0).collect::<Vec<_>>(), ticks);
+    let scenes: Vec<u64> = r.messages["/controller/scene"].iter().map(|m| m.0).collect();
+    assert_eq!(scenes, [0, viz::SCENE_PERIOD_NS]); // ticks at 0..19 ms
     let desc = &r.messages["/robot_description"];
     assert_eq!(desc.len(), 1);
     let json: serde_json::Value = serde_json::from_slice(&desc[0].1).expect("json");
@@ -119,9 +120,12 @@ fn transforms_are_the_links_and_compose_to_the_kinematics() {
 
 #[test]
 fn scene_has_swing_feet_and_stance_forces() {
-    let (r, records) = log(40, "scene");
+    let (r, records) = log(400, "scene");
     let mut arrows = 0;
-    for ((_, bytes), rec) in r.messages["/controller/scene"].iter().zip(&records) {
+    let scenes = &r.messages["/controller/scene"];
+    assert_eq!(scenes.len(), 40);
+    for (t, bytes) in scenes {
+        let rec = &records[(*t / 1_000_000) as usize];
         let s = SceneUpdate::decode(bytes.as_slice()).expect("decode");
         let ids: Vec<&str> = s.entities.iter().map(|e| e.id.as_str()).collect();
         assert_eq!(ids, ["swing_left", "swing_right", "contacts"]);
