@@ -9,16 +9,16 @@
     <joint solreflimit="0.005 1"/>
     <geom contype="0" conaffinity="0" group="1" rgba="0.3 0.3 0.35 1"/>
     <default class="collision">
-      <geom group="3" contype="0" conaffinity="2" condim="3" friction="0.8 0.005 0.0001" rgba="0.8 0.3 0.3 0.4"/>
+      <geom group="3" contype="0" conaffinity="2" condim="3" friction="0.8 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001 0.5 2" rgba="0.8 0.3 0.3 0.4"/>
     </default>
     <default class="foot">
-      <geom group="3" contype="0" conaffinity="1" condim="3" friction="0.8 0.005 0.0001" rgba="0.3 0.8 0.3 0.6"/>
+      <geom group="3" contype="0" conaffinity="1" condim="3" friction="0.8 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001 0.5 2" rgba="0.3 0.8 0.3 0.6"/>
     </default>
     <site group="4" rgba="0.9 0.6 0.1 1"/>
   </default>
   <worldbody>
     <light name="sun" pos="0 0 4" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" size="0 0 0.05" contype="3" conaffinity="0" condim="3" friction="0.8 0.005 0.0001" rgba="0.6 0.65 0.7 1"/>
+    <geom name="floor" type="plane" size="0 0 0.05" contype="3" conaffinity="0" condim="3" friction="0.8 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001 0.5 2" rgba="0.6 0.65 0.7 1"/>
     <body name="pelvis" pos="0 0 0.9459312986386719">
       <freejoint name="floating_base"/>
       <inertial pos="0.05066 0.000346 0.02841" mass="10.33" fullinertia="0.094158 0.084066 0.11277 0.0001685 0.015026 0.0005156"/>

@@ -175,6 +175,9 @@ class Model:
         for c in t["contact"]:
             assert c["body"] == f"toe_{c['foot']}" and c["name"] == f"toe_{c['kind']}_{c['foot']}"
         assert t["imu"]["body"] == root
+        tc, ratio = self.sim["contact_solref"]
+        assert tc >= 2 * self.sim["timestep"] and ratio > 0, "contact_solref: MuJoCo needs timeconst >= 2 * timestep"
+        assert len(self.sim["contact_solimp"]) == 5, "contact_solimp: 5 numbers"
 
     def foot_capsule(self, foot: str):
         """Endpoints (toe frame) of the foot capsule: the sole line moved one radius inside."""
@@ -260,6 +263,7 @@ def shapes(mdl: Model, link: str):
 def write_mjcf(mdl: Model, polycoef: dict[str, float], key_qpos) -> str:
     t, sim = mdl.t, mdl.sim
     fr = num(sim["friction"])
+    contact = f'solref="{vec(sim["contact_solref"])}" solimp="{vec(sim["contact_solimp"])}"'
     motor_of = {m["joint"]: m for m in t["motor"]}
     sites: dict[str, list[str]] = {name: [] for name in mdl.links}
     sites[t["imu"]["body"]].append(f'<site name="imu" pos="{vec(t["imu"]["position"])}" size="0.01"/>')
@@ -281,17 +285,17 @@ def write_mjcf(mdl: Model, polycoef: dict[str, float], key_qpos) -> str:
            f'    <joint solreflimit="{vec(sim["limit_solref"])}"/>',
            '    <geom contype="0" conaffinity="0" group="1" rgba="0.3 0.3 0.35 1"/>',
            '    <default class="collision">',
-           f'      <geom group="3" contype="0" conaffinity="2" condim="3" friction="{fr} 0.005 0.0001" rgba="0.8 0.3 0.3 0.4"/>',
+           f'      <geom group="3" contype="0" conaffinity="2" condim="3" friction="{fr} 0.005 0.0001" {contact} rgba="0.8 0.3 0.3 0.4"/>',
            "    </default>",
            '    <default class="foot">',
-           f'      <geom group="3" contype="0" conaffinity="1" condim="3" friction="{fr} 0.005 0.0001" rgba="0.3 0.8 0.3 0.6"/>',
+           f'      <geom group="3" contype="0" conaffinity="1" condim="3" friction="{fr} 0.005 0.0001" {contact} rgba="0.3 0.8 0.3 0.6"/>',
            "    </default>",
            '    <site group="4" rgba="0.9 0.6 0.1 1"/>',
            "  </default>",
            "  <worldbody>",
            '    <light name="sun" pos="0 0 4" dir="0 0 -1" directional="true"/>',
            f'    <geom name="floor" type="plane" size="0 0 0.05" contype="3" conaffinity="0" condim="3" '
-           f'friction="{fr} 0.005 0.0001" rgba="0.6 0.65 0.7 1"/>']
+           f'friction="{fr} 0.005 0.0001" {contact} rgba="0.6 0.65 0.7 1"/>']
 
     def body(link: str, joint: dict | None, depth: int):
         ind = "  " * depth

@@ -79,7 +79,7 @@ def run_pair(binary: Path, tmp: Path, bridge_args: list[str], bin_args: list[str
     cmd += bin_args or []
     robot = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        bridge_cmd = _rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm", "--shm-prefix", prefix,
+        bridge_cmd = _rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--realism", "ideal", "--transport", "shm", "--shm-prefix", prefix,
                               "--duration", str(duration), "--record", str(rec)] + bridge_args
         bridge = subprocess.Popen(bridge_cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         if signal_at is not None:
@@ -223,7 +223,7 @@ def test_signal_damps_zeroes_and_flushes(binary, tmp_path, sig):
 
 
 def _bridge(prefix: str, args: list[str], duration: float) -> dict:
-    cmd = _rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm", "--shm-prefix", prefix,
+    cmd = _rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--realism", "ideal", "--transport", "shm", "--shm-prefix", prefix,
                    "--duration", str(duration)] + args
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=duration + 60)
     assert p.returncode == 0, p.stderr
@@ -274,7 +274,7 @@ def test_binary_restart_bridge_survives_and_new_binary_waits_for_arming(binary, 
     prefix = f"test_{uuid.uuid4().hex[:12]}"
     base = _rt(0) + [str(binary), "--shm-prefix", prefix, "--speed", "1.0"]
     first = subprocess.Popen(base + ["--arm-on-connect", "--duration", "2.0"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
-    bridge = subprocess.Popen(_rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm",
+    bridge = subprocess.Popen(_rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--realism", "ideal", "--transport", "shm",
                                        "--shm-prefix", prefix, "--duration", "3.5"],
                               cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     out1, _ = first.communicate(timeout=30)
@@ -380,7 +380,7 @@ def test_bridge_reports_a_starved_controller(binary, tmp_path):
     prefix = f"test_{uuid.uuid4().hex[:12]}"
     robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect",
                                       "--duration", "4"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    bridge = subprocess.Popen(_rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm",
+    bridge = subprocess.Popen(_rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--realism", "ideal", "--transport", "shm",
                                        "--shm-prefix", prefix, "--duration", "2.0"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
     time.sleep(1.2)
     robot.send_signal(signal.SIGSTOP)
@@ -401,7 +401,7 @@ def test_status_service_reports_running_the_kill_switch_and_the_shutdown(binary,
     link = StatusLink(prefix)
     robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect"],
                              cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    bridge = subprocess.Popen(_rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--shm-prefix", prefix,
+    bridge = subprocess.Popen(_rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--realism", "ideal", "--shm-prefix", prefix,
                                        "--duration", "3.0", "--kill-at", "1.0", "--kill-for", "0.1"],
                               cwd=ROOT, stdout=subprocess.PIPE, text=True)
     seen, cli, interrupted = [], None, False

@@ -11,13 +11,17 @@ import numpy as np
 import pytest
 
 from cassie_control import logs, model_path
+from cassie_control.realism import Realism
 from cassie_control.sim import FALL_HEIGHT, simulate
+
+# Realism.ideal(): the shipped gait falls under the hardware-like default (issue 13, notes/realism.md)
+IDEAL = Realism.ideal()
 
 
 @pytest.fixture(scope="module")
 def run_1ms(tmp_path_factory):
     path = tmp_path_factory.mktemp("run") / "run.mcap"
-    return simulate(duration=8.0, speed=1.0, log=path), path
+    return simulate(duration=8.0, speed=1.0, log=path, realism=IDEAL), path
 
 
 def test_runs_at_one_meter_per_second_with_flight_every_stride(run_1ms):
@@ -71,13 +75,13 @@ def test_fall_is_detected_under_a_large_push():
             d.xfrc_applied[1, 1] = 600.0  # N, sideways on the pelvis
         else:
             d.xfrc_applied[1, :] = 0.0
-    r = simulate(duration=4.0, speed=0.5, perturb=push)
+    r = simulate(duration=4.0, speed=0.5, perturb=push, realism=IDEAL)
     assert r.fell and r.time_to_fall is not None and 1.0 < r.time_to_fall < 4.0, r
 
 
 def test_cli_prints_metrics_and_writes_log_and_plot(tmp_path):
     log, png = tmp_path / "r.mcap", tmp_path / "r.png"
-    out = subprocess.run([sys.executable, "-m", "cassie_control", "run", "--duration", "2.5", "--speed", "0.5",
+    out = subprocess.run([sys.executable, "-m", "cassie_control", "run", "--duration", "2.5", "--speed", "0.5", "--realism", "ideal",
                           "--log", str(log), "--plot", str(png), "--quiet"], capture_output=True, text=True, check=True)
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert set(result) >= {"fell", "time_to_fall", "mean_speed", "speed_error", "flight_fraction", "realtime_factor"}
@@ -92,6 +96,7 @@ def test_another_mjcf_through_a_joint_map(tmp_path):
     # The MJCF's relative include paths (none) and assets (none) make a copy loadable as is.
     with pytest.raises(KeyError, match="knee_left"):
         simulate(duration=0.1, model=tmp_path / "cassie.xml")
-    r = simulate(duration=1.0, speed=0.0, model=tmp_path / "cassie.xml", joint_map={"knee_left": "L_knee"})
+    r = simulate(duration=1.0, speed=0.0, model=tmp_path / "cassie.xml", joint_map={"knee_left": "L_knee"},
+                 realism=IDEAL)
     assert not r.fell
 

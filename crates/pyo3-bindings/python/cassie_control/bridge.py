@@ -42,7 +42,9 @@ import numpy as np
 
 from . import model_path
 from ._native import CommandLink, RobotLink
-from .sim import FALL_HEIGHT, SIM_DT, ContactSensor, JointMap, actuator_map
+from . import realism as R
+from .modelmap import JOINTS, ModelMap
+from .sim import FALL_HEIGHT, SIM_DT, _MOTOR_Q, initial_state
 
 #: Motor (actuator) names in Agility's motor order.
 MOTORS = [f"{j}_{side}_motor" for side in ("left", "right") for j in ("hip_roll", "hip_yaw", "hip_pitch", "knee", "toe")]
@@ -72,6 +74,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="stream this speed command (m/s) through the command service (the binary on --command-source service)")
     for name in ("rearm", "invalid", "damp"):
         p.add_argument(f"--command-{name}-at", type=float, default=None)
+    R.add_arguments(p)
 
 
 def _within(t: float, at: float | None, dur: float) -> bool:
@@ -111,17 +114,24 @@ class _Operator:
 
 
 def main(args: argparse.Namespace) -> int:
+    try:
+        realism = R.from_args(args)
+    except ValueError as e:
+        print(json.dumps({"error": str(e)}))
+        return 2
     m = mujoco.MjModel.from_xml_path(str(model_path("mjcf")))
+    R.apply_contact(m, realism)
     d = mujoco.MjData(m)
-    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "stand")
-    if key >= 0:
-        mujoco.mj_resetDataKeyframe(m, d, key)
-    mujoco.mj_forward(m, d)
-    jm = JointMap(m)
-    act = actuator_map(m, MOTORS)
-    sensor = ContactSensor(m)
-    gyro_adr = m.sensor_adr[m.sensor("imu_gyro").id]
-    accel_adr = m.sensor_adr[m.sensor("imu_accel").id]
+    mm = ModelMap(m, None, MOTORS, need_imu=True)
+    initial_state(m, d, mm)
+    jm, act, sensor = mm.joints, mm.act, mm.contacts
+    gyro_adr, accel_adr = mm.gyro_adr, mm.accel_adr
+    # The robot's actuation (issue 13): the delay counts 1 ms ticks, i.e. 2 physics steps here
+    # (the bridge plays the robot at 2 kHz); the motor model acts at every step.
+    steps_per_tick = int(round(1e-3 / SIM_DT))
+    delay = [np.zeros(10) for _ in range(realism.latency_ticks * steps_per_tick)]
+    motors = R.MotorModel.from_model(m, act)
+    encoders = R.Encoders(JOINTS, [JOINTS[i] for i in _MOTOR_Q], motors.gear) if realism.encoder_bits else None
     link = RobotLink(args.transport, prefix=args.shm_prefix, local=args.udp_local, peer=args.udp_peer)
     operator = _Operator(args)
 
@@ -138,6 +148,8 @@ def main(args: argparse.Namespace) -> int:
 
     # Before the clock starts: publish the initial state until the controller answers.
     jm.state(d, q, v)
+    if encoders is not None:
+        encoders.quantise(q[7:])
     gyro = d.sensordata[gyro_adr:gyro_adr + 3].copy()
     accel = d.sensordata[accel_adr:accel_adr + 3].copy()
     t_wait = time.perf_counter()
@@ -195,8 +207,15 @@ def main(args: argparse.Namespace) -> int:
         if _within(t, args.kill_at, args.kill_for) or _within(t, args.rearm_at, 0.02):
             radio[8] = 0.0
         applied = u if radio[8] == 1.0 else np.zeros(10)
-        d.ctrl[act] = applied
+        if delay:  # Agility's torque delay line (STO acts before it, as in Agility's simulator)
+            delay.append(applied.copy())
+            applied = delay.pop(0)
+        if realism.motor_model:
+            applied = motors.apply(applied, d.qvel[mm.motor_dof])
+        d.ctrl[act] = mm.ctrl_of(applied)
         jm.state(d, q, v)  # the state this step's sensors belong to
+        if encoders is not None:
+            encoders.quantise(q[7:])
         mujoco.mj_step(m, d)
         gyro = d.sensordata[gyro_adr:gyro_adr + 3].copy()
         accel = d.sensordata[accel_adr:accel_adr + 3].copy()
@@ -252,6 +271,7 @@ def main(args: argparse.Namespace) -> int:
         "max_lag_at": max_lag_at,
         "link": link.stats(),
         "commands": operator.stats(),
+        "realism": realism.describe(),
     }
     print(json.dumps(out), flush=True)
     return 0

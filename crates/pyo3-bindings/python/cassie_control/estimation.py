@@ -90,17 +90,27 @@ class EstimatorObserver:
         self.record = record
         self.error_from = error_from
         self.est = None
+        self.model_map = None  # set by bind() (sim.simulate): the run's ModelMap
+        self.encoders = None  # set by bind(): realism.Encoders, or None for exact encoders
 
     # ------------------------------------------------------------------ the simulate() protocol
+    def bind(self, model_map, encoders=None) -> None:
+        """Called by ``simulate`` before ``start``: the model's names (IMU site, gyro and
+        accelerometer, the 16 joints with the spring joints, the feet) and the encoder grid."""
+        self.model_map = model_map
+        self.encoders = encoders
+
     def start(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        from .sim import JointMap
+        from .modelmap import ModelMap
 
         self.rng = np.random.default_rng(self.seed)
         self.est = Estimator(self.settings_toml)
-        self.jm = JointMap(m)
-        self.gyro_adr = m.sensor_adr[m.sensor("imu_gyro").id]
-        self.accel_adr = m.sensor_adr[m.sensor("imu_accel").id]
-        self.feet = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{s}") for s in ("left", "right")]
+        mm = self.model_map or ModelMap(m)
+        if mm.gyro_adr is None:
+            mm.require_imu(m)
+        self.jm = mm.joints
+        self.gyro_adr, self.accel_adr = mm.gyro_adr, mm.accel_adr
+        self.feet = [set(gs) for gs in mm.contacts.feet]  # every geom of each foot body
         self.q_true = np.zeros(23)
         self.v_true = np.zeros(22)
         self.jm.state(d, self.q_true, self.v_true)
@@ -127,6 +137,8 @@ class EstimatorObserver:
         gyro = d.sensordata[self.gyro_adr:self.gyro_adr + 3] + self.gyro_bias
         accel = d.sensordata[self.accel_adr:self.accel_adr + 3] + self.accel_bias
         jp, jv = q[7:], v[6:]
+        if self.encoders is not None:
+            jp = self.encoders.quantise(jp.copy())
         if self.noise:
             r = self.rng.standard_normal(38)
             gyro = gyro + self.gyro_std * r[:3]
@@ -143,7 +155,7 @@ class EstimatorObserver:
             for i in range(d.ncon):
                 g1, g2 = d.contact[i].geom1, d.contact[i].geom2
                 for k in (0, 1):
-                    if self.feet[k] in (g1, g2):
+                    if g1 in self.feet[k] or g2 in self.feet[k]:
                         feet[k] = True
             self._true_feet = np.array(feet)
             self._accumulate(t, q, v, out)

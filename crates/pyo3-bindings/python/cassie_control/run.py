@@ -12,6 +12,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+from . import realism as R
 from . import sim
 
 
@@ -34,6 +35,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--estimator", action="store_true",
                    help="the controller sees the state estimator (noisy simulated IMU + encoders), not the true state; "
                         "prints the estimation errors (JSON) to stderr")
+    p.add_argument("--keyframe", default=None,
+                   help="start from this keyframe of the model (default: stand, else its first, else a solved stand)")
+    p.add_argument("--start-height", type=float, default=None, help="pelvis height to start at (m)")
+    R.add_arguments(p)
 
 
 def _joint_map(path: Path | None) -> dict[str, str] | None:
@@ -41,8 +46,10 @@ def _joint_map(path: Path | None) -> dict[str, str] | None:
         return None
     text = path.read_text()
     table = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
-    if not all(isinstance(k, str) and isinstance(v, str) for k, v in table.items()):
-        raise SystemExit(f"--joint-map {path}: expected a flat table of names")
+    def names(v):
+        return isinstance(v, str) or (isinstance(v, list) and all(isinstance(x, str) for x in v))
+    if not all(names(v) or (isinstance(v, dict) and all(names(x) for x in v.values())) for v in table.values()):
+        raise SystemExit(f"--joint-map {path}: expected a table of names (and sub-tables [body], [geom], ... of names)")
     return table
 
 
@@ -71,11 +78,21 @@ def main(args: argparse.Namespace) -> int:
     if args.estimator:
         from .estimation import EstimatorObserver
         observer = EstimatorObserver(noise=True)
-    result = sim.simulate(duration=args.duration, speed=args.speed, lateral=args.lateral, yaw_rate=args.yaw_rate,
-                          projection=False if args.no_projection else (True if args.projection else None),
-                          settings=settings, model=args.model,
-                          joint_map=_joint_map(args.joint_map), on_tick=on_tick if hooks else None,
-                          progress=not args.quiet, log=args.log, observer=observer, warmup=args.warmup)
+    try:
+        realism = R.from_args(args)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    try:
+        result = sim.simulate(duration=args.duration, speed=args.speed, lateral=args.lateral, yaw_rate=args.yaw_rate,
+                              projection=False if args.no_projection else (True if args.projection else None),
+                              settings=settings, model=args.model,
+                              joint_map=_joint_map(args.joint_map), on_tick=on_tick if hooks else None,
+                              progress=not args.quiet, log=args.log, observer=observer, warmup=args.warmup,
+                              realism=realism, keyframe=args.keyframe, start_height=args.start_height)
+    except (sim.ModelMapError, ValueError) as e:  # a name the model lacks, a bad setting: exit code 2
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     if observer is not None:
         print(f"estimator: {json.dumps(observer.summary())}", file=sys.stderr)
     if args.log:

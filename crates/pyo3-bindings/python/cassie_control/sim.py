@@ -18,15 +18,15 @@ import mujoco
 import numpy as np
 
 from . import Controller, model_path
+from .modelmap import (JOINTS, MOTORS, ContactSensor, JointMap, ModelMap, ModelMapError,  # noqa: F401 (re-exported)
+                       actuator_map, initial_state)
+from .realism import Actuation, Encoders, MotorModel, Realism, apply_contact
 
 #: Pelvis height (m) below which the robot has fallen.
 FALL_HEIGHT = 0.55
 #: Simulation and control periods (s).
 SIM_DT = 0.0005
 CONTROL_DT = 0.001
-#: The model's joint names in the controller's order (q[7:], v[6:]).
-JOINTS = [f"{j}_{side}" for side in ("left", "right") for j in (
-    "hip_roll", "hip_yaw", "hip_pitch", "knee", "knee_joint", "ankle_joint", "ankle_spring_joint", "toe")]
 
 
 @dataclasses.dataclass
@@ -47,6 +47,13 @@ class Result:
     strides_with_flight: int = 0
     qp_failures: int = 0
     log_dropped: int = 0
+    #: Why the run counts as a fall: "pelvis below 0.55 m", "body 'x' touched the floor", "non-finite state".
+    fall_reason: str | None = None
+    #: Share of (motor, physics step) pairs at the torque limit in force (the motor model's
+    #: speed-dependent one, or ± the actuator limit without it).
+    torque_limited_fraction: float = 0.0
+    #: The start used: a keyframe's name, or "stand_pose" (solved; the model has no keyframe).
+    keyframe: str | None = None
 
     def json(self) -> str:
         return json.dumps(dataclasses.asdict(self))
@@ -67,118 +74,89 @@ def with_projection(settings: str, on: bool) -> str:
     return settings[:section.start()] + body + settings[section.end():]
 
 
+#: Controller joint index (q[7:]) of each motor, in motor order.
+_MOTOR_Q = [JOINTS.index(n[: -len("_motor")]) for n in MOTORS]
+
+
+def _fall_reason(m: mujoco.MjModel, d: mujoco.MjData, jm: JointMap, sensor: ContactSensor) -> str:
+    if not np.all(np.isfinite(d.qpos)):
+        return "non-finite state"
+    _, other = sensor.read(d)
+    if other and sensor.last_other is not None:
+        body = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[sensor.last_other]))
+        return f"body {body!r} touched the floor"
+    return f"pelvis below {FALL_HEIGHT} m (z = {d.xpos[jm.base_body][2]:.3f})"
+
+
 def _body_z_world(w: float, x: float, y: float, z: float) -> np.ndarray:
     """World z axis in the body frame (third row of R): ω_body · this = world yaw rate."""
     return np.array([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
 
 
-class JointMap:
-    """Maps a MuJoCo model's joints and actuators onto the controller's order."""
-
-    def __init__(self, m: mujoco.MjModel, names: dict[str, str] | None = None):
-        names = names or {}
-        self.qpos = np.zeros(16, dtype=int)
-        self.qvel = np.zeros(16, dtype=int)
-        for k, j in enumerate(JOINTS):
-            jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, names.get(j, j))
-            if jid < 0:
-                raise KeyError(f"joint {names.get(j, j)!r} (controller joint {j!r}) not in the model")
-            self.qpos[k] = m.jnt_qposadr[jid]
-            self.qvel[k] = m.jnt_dofadr[jid]
-        free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
-        if not free:
-            raise KeyError("the model has no free joint for the pelvis")
-        self.base_q = m.jnt_qposadr[free[0]]
-        self.base_v = m.jnt_dofadr[free[0]]
-        self.base_body = m.jnt_bodyid[free[0]]
-
-    def state(self, d: mujoco.MjData, q: np.ndarray, v: np.ndarray) -> None:
-        q[:7] = d.qpos[self.base_q:self.base_q + 7]
-        q[7:] = d.qpos[self.qpos]
-        v[:6] = d.qvel[self.base_v:self.base_v + 6]
-        v[6:] = d.qvel[self.qvel]
+def motor_model_of(m: mujoco.MjModel, names: dict | None = None) -> MotorModel:
+    """The motor model of a model's 10 motors (controller order; see ``realism.MotorModel``)."""
+    return MotorModel.from_model(m, actuator_map(m, MOTORS, names))
 
 
-def actuator_map(m: mujoco.MjModel, motor_names: Sequence[str], names: dict[str, str] | None = None) -> np.ndarray:
-    """Index of each controller motor in the model's actuators (by name)."""
-    names = names or {}
-    out = []
-    for n in motor_names:
-        aid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, names.get(n, n))
-        if aid < 0:
-            raise KeyError(f"actuator {names.get(n, n)!r} not in the model")
-        out.append(aid)
-    return np.array(out)
-
-
-class ContactSensor:
-    """Which feet touch the floor, and whether anything else does."""
-
-    def __init__(self, m: mujoco.MjModel):
-        self.floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
-        self.feet = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{s}") for s in ("left", "right")]
-        # The floor, plus every geom whose name starts with "terrain" (e.g. mocap footholds).
-        self.terrain: set[int] = {self.floor} | {
-            g for g in range(m.ngeom) if (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "").startswith("terrain")}
-
-    def read(self, d: mujoco.MjData) -> tuple[list[bool], bool]:
-        feet = [False, False]
-        other = False
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = c.geom1, c.geom2
-            if g1 in self.terrain or g2 in self.terrain:
-                g = g2 if g1 in self.terrain else g1
-                if g == self.feet[0]:
-                    feet[0] = True
-                elif g == self.feet[1]:
-                    feet[1] = True
-                else:
-                    other = True
-        return feet, other
+def apply_actuation(d: mujoco.MjData, mm: ModelMap, actuation: Actuation) -> None:
+    """Before a physics step: the torques ``actuation`` delivers at the current motor speeds,
+    written as the model's controls (τ / gear per actuator)."""
+    d.ctrl[mm.act] = mm.ctrl_of(actuation.torque(d.qvel[mm.motor_dof]))
 
 
 def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, yaw_rate: float = 0.0,
              projection: bool | None = None, settings: str | None = None, model: str | Path | mujoco.MjModel | None = None,
-             joint_map: dict[str, str] | None = None, on_tick: Callable | None = None,
-             progress: bool = False, warmup: float = 2.0, keyframe: str = "stand",
+             joint_map: dict | None = None, on_tick: Callable | None = None,
+             progress: bool = False, warmup: float = 2.0, keyframe: str | None = None,
              perturb: Callable[[mujoco.MjModel, mujoco.MjData, float], None] | None = None,
              stop_on_fall: bool = True, log: str | Path | None = None,
-             observer: Callable | None = None, controller_time_offset: float | Callable[[float], float] = 0.0) -> Result:
+             observer: Callable | None = None, controller_time_offset: float | Callable[[float], float] = 0.0,
+             realism: Realism | None = None, start_height: float | None = None) -> Result:
     """Runs Cassie for ``duration`` s at the command (speed, lateral m/s, yaw rate rad/s).
 
     ``projection``: force the impact-invariant projection on or off (None: as in the settings).
+    ``realism``: the hardware-like settings (``realism.Realism``; None = ``Realism.hardware()``:
+    5 ms contact, motor torque–speed limits, 3 ms actuation delay, quantised encoders;
+    ``Realism.ideal()`` is the idealised harness used before issue 13). The contact setting is
+    written into ``m.geom_solref`` of the model this run compiles (a passed ``MjModel`` is changed
+    in place).
 
     ``on_tick(t, controller, d)`` is called after every control tick (logging, plots);
     ``perturb(m, d, t)`` before every simulation step (terrain, pushes). Metrics of speed are taken
     after ``warmup`` s. ``log``: write every tick to this MCAP file (from Rust, off the loop).
     ``observer``: an object with ``start(m, d)`` and ``observe(m, d, t, q, v) -> (q, v)`` that
     replaces the true state the controller sees (e.g. the state estimator fed by simulated
-    sensors; it is called every control tick with the true state, which it may ignore).
+    sensors; it is called every control tick with the state the encoders give, which it may
+    ignore); if it has ``bind(model_map, encoders)`` that is called first with the run's
+    ``ModelMap`` and ``realism.Encoders`` (None when exact).
     ``controller_time_offset``: added to the time the controller sees (shifts the FSM clock
     against the real touchdowns); a function of t gives a time-varying offset (a constant one is
     absorbed by the controller, whose clock starts at its first tick). ``model``: a path, or an
     already compiled ``MjModel`` (e.g. built with ``mujoco.MjSpec``; geoms named ``terrain*``
-    count as floor for the contact sensor and the fall detector).
+    count as floor for the contact sensor and the fall detector). ``joint_map``: names of the
+    model's joints, actuators, bodies, geoms, site and sensors (``modelmap``). ``keyframe``: the
+    start (None: ``stand``, else the model's first keyframe, else a standing pose from our
+    kinematics); ``start_height``: the pelvis height to start at (m).
     """
+    realism = (realism or Realism.hardware())
     m = model if isinstance(model, mujoco.MjModel) else mujoco.MjModel.from_xml_path(str(model or model_path("mjcf")))
+    apply_contact(m, realism)
     d = mujoco.MjData(m)
-    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, keyframe)
-    if key >= 0:
-        mujoco.mj_resetDataKeyframe(m, d, key)
-    mujoco.mj_forward(m, d)
     text = settings if settings is not None else Controller.default_settings()
     if projection is not None:
         text = with_projection(text, projection)
     ctrl = Controller(settings=text)
+    mm = ModelMap(m, joint_map, ctrl.motor_names, need_imu=observer is not None and hasattr(observer, "bind"))
+    keyframe_used = initial_state(m, d, mm, keyframe, start_height)
     if log is not None:
         Path(log).parent.mkdir(parents=True, exist_ok=True)
         ctrl.open_log(str(log))
-    jm = JointMap(m, joint_map)
-    act = actuator_map(m, ctrl.motor_names, joint_map)
-    sensor = ContactSensor(m)
+    jm, act, sensor = mm.joints, mm.act, mm.contacts
+    actuation = Actuation(realism, MotorModel.from_model(m, act))
+    encoders = Encoders(JOINTS, [JOINTS[i] for i in _MOTOR_Q], actuation.motors.gear) if realism.encoder_bits else None
     q = np.zeros(23)
     v = np.zeros(22)
+    q_enc = np.zeros(23)
     steps_per_tick = int(round(CONTROL_DT / m.opt.timestep))
     n_ticks = int(round(duration / CONTROL_DT))
     bar = None
@@ -186,6 +164,7 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
         from tqdm import tqdm
         bar = tqdm(total=n_ticks, unit="tick", mininterval=0.5, leave=False)
     fell_at = None
+    fall_reason = None
     xs: list[tuple[float, float, float]] = []
     ts: list[float] = []
     air = []  # per tick: both feet off the ground
@@ -193,19 +172,28 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
     wall0 = time.perf_counter()
     u = np.zeros(10)
     if observer is not None:
+        if hasattr(observer, "bind"):
+            observer.bind(mm, encoders)
         observer.start(m, d)
+    k = 0
     for k in range(n_ticks):
         t = k * CONTROL_DT
         jm.state(d, q, v)
         feet, other = sensor.read(d)
-        q_c, v_c = (q, v) if observer is None else observer.observe(m, d, t, q, v)
+        q_enc[:] = q
+        if encoders is not None:
+            encoders.quantise(q_enc[7:])
+        q_c, v_c = (q_enc, v) if observer is None else observer.observe(m, d, t, q_enc, v)
         u = ctrl.step(t + (controller_time_offset(t) if callable(controller_time_offset) else controller_time_offset), q_c, v_c, (speed, lateral, yaw_rate), contacts=(feet[0], feet[1]))
         if ctrl.last_status() not in ("solved", "almost_solved"):
             failures += 1
-        d.ctrl[act] = u
+        actuation.command(u)
+        apply_actuation(d, mm, actuation)
         if on_tick is not None:
             on_tick(t, ctrl, d)
-        for _ in range(steps_per_tick):
+        for s_ in range(steps_per_tick):
+            if s_ > 0:
+                apply_actuation(d, mm, actuation)  # the motor model at this step's speeds
             if perturb is not None:
                 perturb(m, d, d.time)
             mujoco.mj_step(m, d)
@@ -214,6 +202,7 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
         pelvis = d.xpos[jm.base_body]
         if fell_at is None and (pelvis[2] < FALL_HEIGHT or other or not np.all(np.isfinite(d.qpos))):
             fell_at = t
+            fall_reason = _fall_reason(m, d, jm, sensor)
             if stop_on_fall:
                 break
         if t >= warmup:
@@ -265,4 +254,7 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
         strides_with_flight=int(with_flight),
         qp_failures=failures,
         log_dropped=int(log_stats.get("dropped", 0)),
+        fall_reason=fall_reason,
+        torque_limited_fraction=float(actuation.limited_fraction),
+        keyframe=keyframe_used,
     )
