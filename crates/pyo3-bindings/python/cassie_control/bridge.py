@@ -12,6 +12,11 @@ nothing), ``--nan-at/--nan-for`` (NaN gyro: invalid packets), ``--repeat-at/--re
 (repeated sequence number), ``--kill-at/--kill-for`` (SA = 0, then back to 1: a re-arm edge),
 ``--rearm-at`` (SA 0 for 20 ms then 1), ``--stop-at`` (the bridge exits: peer stop).
 
+Realism (issue 13, ``cassie_control.realism``; default ``--realism hardware``): the contact time
+constant, the motors' torque–speed limits (applied at every step to the torques received), the
+actuation delay (``--latency-ticks`` × 2 steps, after STO as in Agility's simulator) and the
+encoder grid of the joint positions sent; ``--realism ideal`` is the bridge before issue 13.
+
 Operator (for ``cassie-control --command-source service``): ``--command-speed V`` streams the
 velocity command V m/s every 20 ms of simulated time through the command service
 (``CommandLink`` on ``--shm-prefix``); ``--command-rearm-at T`` sends one re-arm request at T (the
@@ -120,7 +125,11 @@ def main(args: argparse.Namespace) -> int:
         print(json.dumps({"error": str(e)}))
         return 2
     m = mujoco.MjModel.from_xml_path(str(model_path("mjcf")))
-    R.apply_contact(m, realism)
+    try:
+        R.apply_contact(m, realism)
+    except ValueError as e:
+        print(json.dumps({"error": str(e)}))
+        return 2
     d = mujoco.MjData(m)
     mm = ModelMap(m, None, MOTORS, need_imu=True)
     initial_state(m, d, mm)
