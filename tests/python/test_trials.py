@@ -1,13 +1,16 @@
-"""The trial campaign (``python -m cassie_control trials``): runs end to end, and a trial is
-reproducible from its seed."""
+"""The trial campaign (``python -m cassie_control trials``): runs end to end, resumes, runs the gain
+margin, and a trial is reproducible from its seed."""
 
+import argparse
 import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from cassie_control import trials
+from cassie_control import trials_report as TR
 
 
 def test_sign_test_exact():
@@ -27,31 +30,133 @@ def test_settings_of_conditions():
         Controller(settings=trials.settings_for(c))  # every condition is valid settings
 
 
-@pytest.mark.parametrize("source,magnitude", [("terrain", 0.03), ("timing", 0.03), ("push", 60.0), ("model", 0.2)])
-def test_trial_reproduces_from_its_seed(source, magnitude):
-    spec = {"speed": 1.0, "condition": "nominal", "source": source, "magnitude": magnitude, "seed": 3, "duration": 2.5}
+def test_gain_factor_scales_the_feet_and_pelvis_kd():
+    import tomllib
+    s = tomllib.loads(trials.settings_for("nominal", kd_scale=2.0))["objectives"]
+    assert s["left_foot"]["kd"] == [10.0, 10.0, 10.0] and s["right_foot"]["kd"] == [10.0, 10.0, 10.0]
+    assert s["pelvis_rot"]["kd"] == [20.0, 20.0, 10.0]
+    assert s["pelvis_trans_left_stance"]["kd"] == [0.0, 20.0, 10.0]  # the shipped override, × 2
+    assert s["pelvis_trans_left_stance"]["kp"] == [0.0, 40.0, 115.0]  # Kp untouched
+    assert "kd" not in s.get("left_toe", {})
+    assert trials.settings_sha(trials.settings_for("nominal", kd_scale=2.0)) != trials.settings_sha(trials.settings_for("nominal"))
+
+
+def test_gain_defaults_are_the_controllers_own():
+    """Writing GAIN_OBJECTIVES' Kd explicitly changes nothing: they are the Rust defaults."""
+    from cassie_control import realism
+    from cassie_control.sim import simulate
+    base = trials.settings_for("nominal")
+    explicit = base
+    for name, kd in trials.GAIN_OBJECTIVES.items():
+        explicit = trials.set_toml(explicit, f"objectives.{name}", "kd", str(kd))
+    assert explicit != base
+    us = []
+    for text in (base, explicit):
+        u = []
+        simulate(duration=0.6, speed=1.0, settings=text, realism=realism.Realism.ideal(),
+                 on_tick=lambda t, c, d: u.append(np.array(c.record()["u"])))
+        us.append(np.array(u))
+    assert us[0].shape == us[1].shape and np.array_equal(us[0], us[1])
+    # ... and a different Kd would have changed the torques.
+    u2 = []
+    simulate(duration=0.6, speed=1.0, settings=trials.settings_for("nominal", kd_scale=1.5), realism=realism.Realism.ideal(),
+             on_tick=lambda t, c, d: u2.append(np.array(c.record()["u"])))
+    assert not np.array_equal(us[0][:len(u2)], np.array(u2)[:len(us[0])])
+
+
+@pytest.mark.parametrize("sources,state", [("terrain=0.03+timing=0.03", "true"), ("push=60+payload=5", "true"),
+                                           ("mass=0.2+stiffness=0.2+height=0.03", "true"), ("contact=0.005", "est")])
+def test_trial_reproduces_from_its_seed(sources, state):
+    spec = trials.make_spec(1.0, "nominal", sources, 3, 2.2, state, realism="ideal")
     a, b = trials.run_trial(spec), trials.run_trial(spec)
     assert json.dumps(a) == json.dumps(b)
-    assert a["duration"] > 0 and "peak_foot_pred" in a
+    assert a["duration"] > 0 and "du_impact_p99" in a and "limit_run_max" in a
+    assert ("vel_err_rms" in a) == (state == "est")
 
 
-def test_campaign_end_to_end(tmp_path):
+def _campaign(tmp_path, *extra):
     out = tmp_path / "t.jsonl"
     doc = tmp_path / "experiments.md"
-    doc.write_text("# Experiments\n\n<!-- other:start -->\nkeep\n<!-- other:end -->\n")
+    if not doc.exists():
+        doc.write_text("# Experiments\n\n<!-- other:start -->\nkeep\n<!-- other:end -->\n")
     cmd = [sys.executable, "-m", "cassie_control", "trials", "--n", "2", "--duration", "2.5", "--speeds", "1.0",
-           "--conditions", "off,detected", "--terrain", "0.02", "--timing", "0", "--terrain-sweep", "0.01",
-           "--sweep-conditions", "off,detected", "--push", "0", "--model-error", "0", "--workers", "2",
-           "--out", str(out), "--plots", str(tmp_path), "--doc", str(doc), "--no-progress"]
-    subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+           "--conditions", "off,detected", "--terrain", "0.02", "--timing", "0", "--terrain-sweep", "",
+           "--push", "0", "--model-error", "0", "--workers", "2", "--realism", "ideal", "--no-estimator",
+           "--out", str(out), "--plots", str(tmp_path), "--doc", str(doc), "--no-progress", *extra]
+    subprocess.run(cmd, check=True, capture_output=True, timeout=400)
+    return out, doc
+
+
+def test_campaign_end_to_end_and_resume(tmp_path):
+    out, doc = _campaign(tmp_path, "--sources", "payload=5")
     rows = [json.loads(l) for l in out.read_text().splitlines()]
-    assert len(rows) == 8  # 2 magnitudes x 2 conditions x 2 seeds
+    assert len(rows) == 8  # 2 source cells x 2 conditions x 2 seeds
     text = doc.read_text()
-    assert "<!-- trials:start -->" in text and "keep" in text and "| 1.0 | terrain ±2 cm | detected |" in text
-    assert (tmp_path / "trials_falls.png").exists() and (tmp_path / "trials_fig4.png").exists()
+    assert "<!-- trials:start -->" in text and "keep" in text
+    assert "| 1.0 | terrain ±2 cm (ideal, true state) | detected |" in text and "payload +5 kg" in text
+    assert "|Δu| p99 near TD" in text
+    assert (tmp_path / "trials_fig4.png").exists()
+    # Interrupted: two trials lost. --resume runs only those, and gives them back identically.
+    lines = out.read_text().splitlines()
+    out.write_text("\n".join(lines[:6]) + "\n")
+    before = out.stat().st_mtime_ns
+    _campaign(tmp_path, "--sources", "payload=5", "--resume", "--no-fig4")
+    again = out.read_text().splitlines()
+    assert again[:6] == lines[:6] and out.stat().st_mtime_ns > before
+    key = lambda l: trials.trial_key(json.loads(l))  # noqa: E731
+    assert {key(l): l for l in again} == {key(l): l for l in lines}
 
 
-def test_settings_option_is_the_base_of_every_condition(tmp_path):
+def test_gain_margin_mode(tmp_path):
+    out, doc = _campaign(tmp_path, "--gain-margin", "--gain-factors", "1,4", "--n", "1", "--duration", "1.5",
+                         "--conditions", "off,nominal")
+    rows = [json.loads(l) for l in out.read_text().splitlines()]
+    assert sorted((r["condition"], r["kd_scale"]) for r in rows) == [("nominal", 1.0), ("nominal", 4.0), ("off", 1.0), ("off", 4.0)]
+    assert all(r["sources"] == "none" for r in rows)
+    text = doc.read_text()
+    assert "<!-- gain-margin:start -->" in text and "falls / N at Kd ×1 | ×4" in text
+
+
+def test_gain_margin_is_the_highest_factor_with_no_fall_at_or_below():
+    def cell(k, falls):
+        return {"speed": 1.0, "sources": "none", "realism": "", "state": "true", "condition": "off", "kd_scale": k,
+                "falls": falls, "n": 4, "du_impact_p99": None}
+    gm = TR.gain_margin([cell(1.0, 0), cell(1.5, 0), cell(2.0, 1), cell(3.0, 0)])
+    assert gm[0]["margin"] == 1.5  # 3.0 had no fall, but 2.0 did
+    assert TR.gain_margin([cell(1.0, 2)])[0]["margin"] is None
+
+
+def test_cells_compose_states_realism_and_mismatch():
+    p = argparse.ArgumentParser()
+    trials.add_arguments(p)
+    args = p.parse_args(["--n", "2", "--speeds", "0,1", "--conditions", "off,nominal", "--terrain", "0", "--timing", "0",
+                         "--terrain-sweep", "", "--push", "0", "--model-error", "0", "--sources", "mismatch",
+                         "--state", "est,true", "--realism", "hardware,ideal"])
+    specs = trials.cells(args)
+    assert len(specs) == 2 * 2 * 2 * 2 * 2 * len(trials.MISMATCH)  # seeds x conditions x speeds x states x realism x sources
+    assert {s["sources"] for s in specs} == set(trials.MISMATCH)
+    assert len({trials.trial_key(s) for s in specs}) == len(specs)
+    with pytest.raises(SystemExit):
+        p.parse_args(["--sources", "wind=3"])
+
+
+def test_bad_settings_and_missing_ray_are_clear_errors(tmp_path):
+    from cassie_control import backends
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[gait]\nstance_duration = -1.0\n")
+    proc = subprocess.run([sys.executable, "-m", "cassie_control", "trials", "--n", "1", "--speeds", "1",
+                           "--conditions", "off", "--settings", str(bad), "--no-doc", "--no-progress",
+                           "--out", str(tmp_path / "t.jsonl"), "--plots", str(tmp_path)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0
+    assert "stance_duration" in (proc.stderr + proc.stdout)
+    if not backends.ray_available():
+        proc = subprocess.run([sys.executable, "-m", "cassie_control", "trials", "--backend", "ray", "--no-doc"],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2 and "pip install" in proc.stderr
+
+
+def test_settings_option_is_the_base_of_every_condition():
     """``--settings``: each condition is applied on top of the given file, in every worker."""
     from cassie_control import Controller
     text = Controller.default_settings().replace("stance_duration = ", "stance_duration = 0.27 #", 1)
@@ -65,12 +170,3 @@ def test_settings_option_is_the_base_of_every_condition(tmp_path):
     finally:
         trials._set_base_settings(None)
     assert "stance_duration = 0.27" not in trials.settings_for("off")
-    # A settings file the controller refuses is an error before any trial runs.
-    bad = tmp_path / "bad.toml"
-    bad.write_text("[gait]\nstance_duration = -1.0\n")
-    proc = subprocess.run([sys.executable, "-m", "cassie_control", "trials", "--n", "1", "--speeds", "1",
-                           "--conditions", "off", "--settings", str(bad), "--no-doc", "--no-progress",
-                           "--out", str(tmp_path / "t.jsonl"), "--plots", str(tmp_path)],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode != 0
-    assert "stance_duration" in (proc.stderr + proc.stdout)

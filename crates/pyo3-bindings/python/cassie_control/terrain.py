@@ -1,12 +1,14 @@
-"""Uncertainty for the trial campaign: uneven terrain, model error, pushes, FSM clock jitter.
+"""Uncertainty for the trial campaign: uneven terrain, pushes, FSM clock jitter (the model-mismatch
+sources are in ``sources.py``, which composes all of them).
 
 Every source is seeded (a ``numpy.random.Generator``) so a trial is reproducible from its seed.
 
-- ``build_model(terrain=True, mass_scale=1, inertia_scale=1, stiffness_scale=1)``: the shipped
-  MJCF edited at load time with ``mujoco.MjSpec`` (``models/cassie/cassie.xml`` is not touched).
-  With terrain, each foot stands on its own foothold: a plane on a mocap body (geoms
-  ``terrain_left`` / ``terrain_right``, which the contact sensor and fall detector count as floor),
-  and only that foot collides with it; the other bodies still collide with the flat ``floor``.
+- ``build_spec(terrain=True, path=None)``: the MJCF (default the shipped one) as a
+  ``mujoco.MjSpec``, edited at load time (the file is not touched). With terrain, each foot stands
+  on its own foothold: a plane on a mocap body (geoms ``terrain_left`` / ``terrain_right``, which
+  the contact sensor and fall detector count as floor), and only that foot collides with it; the
+  other bodies still collide with the flat floor (the world body's planes). Feet are found by
+  body (``foot_geoms``), not by geom name, so any Cassie MJCF the harness accepts works.
 - ``Footholds``: a ``perturb`` hook that redraws a foot's foothold height, uniform in
   ±magnitude, once per swing (when the foot is clear above every possible height).
 - ``Pushes``: force pulses on the pelvis (``d.xfrc_applied``), random direction in the plane.
@@ -19,38 +21,122 @@ Every source is seeded (a ``numpy.random.Generator``) so a trial is reproducible
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from . import model_path
 
-#: Contact bits: the flat floor touches non-foot bodies only; each foothold touches its foot only.
-_FLOOR_BIT, _LEFT_BIT, _RIGHT_BIT = 2, 4, 8
-#: Spring joints whose stiffness the model-error source scales.
-SPRINGS = [f"{j}_{s}" for s in ("left", "right") for j in ("knee_joint", "ankle_spring_joint")]
+#: Contact bits of the footholds: each foothold touches its own foot only.
+_LEFT_BIT, _RIGHT_BIT = 4, 8
+#: The joint whose child body is each foot (the controller's names; ``sim.JOINTS``).
+FOOT_JOINTS = ("toe_left", "toe_right")
 
 
-def build_model(terrain: bool = True, mass_scale: float = 1.0, inertia_scale: float = 1.0,
-                stiffness_scale: float = 1.0) -> mujoco.MjModel:
-    """The Cassie model with per-foot mocap footholds (if ``terrain``) and scaled pelvis mass,
-    pelvis inertia and spring stiffness."""
-    spec = mujoco.MjSpec.from_file(str(model_path("mjcf")))
+def _spec_foot_bodies(spec: mujoco.MjSpec, joint_map: dict[str, str] | None = None) -> list:
+    names = [(joint_map or {}).get(j, j) for j in FOOT_JOINTS]
+    out = []
+    for n in names:
+        body = next((b for b in spec.bodies if any(j.name == n for j in b.joints)), None)
+        if body is None:
+            raise KeyError(f"no body has the joint {n!r} (the foot of the model)")
+        out.append(body)
+    return out
+
+
+def _subtree_geoms(body) -> list:
+    gs = list(body.geoms)
+    for child in body.bodies:
+        gs += _subtree_geoms(child)
+    return gs
+
+
+def spec_foot_geoms(spec: mujoco.MjSpec, joint_map: dict[str, str] | None = None) -> list[list]:
+    """Per foot (left, right), the colliding geoms (contype or conaffinity ≠ 0) of the body that
+    the toe joint moves and of its descendants."""
+    out = []
+    for body in _spec_foot_bodies(spec, joint_map):
+        gs = [g for g in _subtree_geoms(body) if g.contype or g.conaffinity]
+        if not gs:
+            raise KeyError(f"the foot body {body.name!r} has no colliding geom")
+        out.append(gs)
+    return out
+
+
+def foot_geoms(m: mujoco.MjModel, joint_map: dict[str, str] | None = None) -> list[list[int]]:
+    """Per foot (left, right), the ids of the colliding geoms of the toe joint's body and of its
+    descendants (a compiled model)."""
+    out = []
+    for j in FOOT_JOINTS:
+        name = (joint_map or {}).get(j, j)
+        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid < 0:
+            raise KeyError(f"joint {name!r} (the foot of the model) not in the model")
+        root = int(m.jnt_bodyid[jid])
+        bodies = {root}
+        for b in range(root + 1, m.nbody):  # bodies are numbered depth first: descendants follow
+            if int(m.body_parentid[b]) in bodies:
+                bodies.add(b)
+        gs = [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in bodies and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        if not gs:
+            raise KeyError(f"the foot body of joint {name!r} has no colliding geom")
+        out.append(gs)
+    return out
+
+
+def ground_geoms(m: mujoco.MjModel) -> list[int]:
+    """The world body's planes and every geom named ``terrain*`` (the mocap footholds)."""
+    out = []
+    for g in range(m.ngeom):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        if name.startswith("terrain") or (m.geom_bodyid[g] == 0 and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE):
+            out.append(g)
+    return out
+
+
+def lowest_point(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
+    """World z (m) of the lowest point of geom ``g`` (exact for spheres, capsules and boxes; the
+    bounding sphere otherwise)."""
+    z = float(d.geom_xpos[g][2])
+    R = d.geom_xmat[g].reshape(3, 3)
+    size = m.geom_size[g]
+    typ = m.geom_type[g]
+    if typ == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return z - size[0]
+    if typ == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return z - abs(R[2, 2]) * size[1] - size[0]
+    if typ == mujoco.mjtGeom.mjGEOM_BOX:
+        return z - float(np.abs(R[2]) @ size)
+    return z - float(m.geom_rbound[g])
+
+
+def build_spec(terrain: bool = True, path: str | Path | None = None, joint_map: dict[str, str] | None = None) -> mujoco.MjSpec:
+    """The MJCF at ``path`` (default the shipped model) as an ``MjSpec``, with per-foot mocap
+    footholds if ``terrain`` (module docstring)."""
+    spec = mujoco.MjSpec.from_file(str(path or model_path("mjcf")))
     if terrain:
-        spec.geom("floor").contype = _FLOOR_BIT
-        for side, bit in (("left", _LEFT_BIT), ("right", _RIGHT_BIT)):
-            spec.geom(f"foot_{side}").conaffinity = bit
+        floors = [g for g in spec.worldbody.geoms if g.type == mujoco.mjtGeom.mjGEOM_PLANE]
+        if not floors:
+            raise KeyError("the model has no floor plane on its world body")
+        for g in floors:
+            g.contype = int(g.contype) & ~(_LEFT_BIT | _RIGHT_BIT)
+            g.conaffinity = int(g.conaffinity) & ~(_LEFT_BIT | _RIGHT_BIT)
+        friction = list(floors[0].friction)
+        for side, bit, feet in zip(("left", "right"), (_LEFT_BIT, _RIGHT_BIT), spec_foot_geoms(spec, joint_map)):
+            for g in feet:
+                g.contype, g.conaffinity = 0, bit
             body = spec.worldbody.add_body(name=f"terrain_{side}_body", mocap=True, pos=[0, 0, 0])
             body.add_geom(name=f"terrain_{side}", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
-                          contype=bit, conaffinity=0, condim=3, friction=[0.8, 0.005, 0.0001],
+                          contype=bit, conaffinity=0, condim=3, friction=friction,
+                          solref=list(floors[0].solref), solimp=list(floors[0].solimp),
                           rgba=[0.5, 0.6, 0.5, 0.3] if side == "left" else [0.6, 0.5, 0.5, 0.3])
-    m = spec.compile()
-    pelvis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
-    m.body_mass[pelvis] *= mass_scale
-    m.body_inertia[pelvis] *= inertia_scale
-    for j in SPRINGS:
-        m.jnt_stiffness[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)] *= stiffness_scale
-    return m
+    return spec
+
+
+def build_model(terrain: bool = True, path: str | Path | None = None, joint_map: dict[str, str] | None = None) -> mujoco.MjModel:
+    """``build_spec(...).compile()``."""
+    return build_spec(terrain, path, joint_map).compile()
 
 
 class Footholds:
@@ -59,10 +145,9 @@ class Footholds:
     def __init__(self, m: mujoco.MjModel, rng: np.random.Generator, magnitude: float, start: float = 1.0,
                  clearance: float = 0.02):
         self.rng, self.magnitude, self.start, self.clearance = rng, magnitude, start, clearance
-        self.feet = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{s}") for s in ("left", "right")]
+        self.feet = foot_geoms(m)
         self.mocap = [m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"terrain_{s}_body")]
                       for s in ("left", "right")]
-        self.radius = float(m.geom_size[self.feet[0]][0])
         self.down = [True, True]  # the foot has been near its foothold since the last redraw
         self.heights: list[tuple[float, int, float]] = []  # (t, foot, height)
 
@@ -70,7 +155,7 @@ class Footholds:
         if t < self.start or self.magnitude <= 0:
             return
         for k in range(2):
-            z = d.geom_xpos[self.feet[k]][2] - self.radius
+            z = min(lowest_point(m, d, g) for g in self.feet[k])
             h = d.mocap_pos[self.mocap[k]][2]
             if not self.down[k]:
                 self.down[k] = z - h < self.clearance
@@ -88,7 +173,10 @@ class Pushes:
     def __init__(self, m: mujoco.MjModel, rng: np.random.Generator, magnitude: float, start: float = 2.0,
                  width: float = 0.1):
         self.rng, self.magnitude, self.width = rng, magnitude, width
-        self.body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
+        free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        if not free:
+            raise KeyError("the model has no free joint for the pelvis")
+        self.body = int(m.jnt_bodyid[free[0]])  # the pelvis: the floating base's body
         self.next = start + float(rng.uniform(0.0, 0.5))
         self.until = -1.0
         self.force = np.zeros(3)

@@ -1,0 +1,271 @@
+"""Composable uncertainty sources of the trial campaign.
+
+A trial applies a list of ``(source, magnitude)`` pairs (any number, any order; the list is kept
+sorted by name). Each source draws its randomness from its own generator seeded by
+``(seed, source id, magnitude)`` only, so the same seed gives the same terrain, pushes, jitter or
+model error whatever else the trial composes and whatever the controller condition: conditions pair
+exactly. ``build(sources, seed, duration)`` returns the compiled model, the ``perturb`` hook, the
+FSM clock offset and the draws (recorded in the trial's JSON line).
+
+Sources (``SOURCES``; magnitude units in brackets):
+
+- ``none``: nothing.
+- ``terrain`` [m]: foothold height uniform in ±magnitude, redrawn once per swing (``terrain.Footholds``).
+- ``timing`` [s]: FSM clock jitter, piecewise linear with knots every 0.2 s uniform in ±magnitude
+  (``terrain.ClockJitter``).
+- ``push`` [N]: horizontal force pulses of this size on the pelvis, 0.1 s long, every 0.5–1.5 s.
+- ``payload`` [kg]: mass added to the pelvis (the floating base's body) at its centre of mass (a
+  point mass: the rotational inertia about the centre of mass is unchanged). Deterministic.
+- ``mass`` [fraction]: every body's mass and rotational inertia scaled by its own factor, uniform in
+  1 ± magnitude (the same factor for a body's mass and inertia, so the body stays physical).
+- ``stiffness`` [fraction]: every spring joint's stiffness (knee and heel springs, ``SPRINGS``)
+  scaled by its own factor, uniform in 1 ± magnitude.
+- ``contact`` [s]: the foot/floor contact time constant: ``solref = (magnitude, 1)`` (critically
+  damped) on every foot geom, floor plane and foothold, so every foot contact has it.
+  Deterministic. MuJoCo needs it ≥ 2 × timestep (0.001 s at 0.5 ms).
+- ``height`` [m]: start pelvis height shifted by δz uniform in ±magnitude, with the feet still flat
+  on the floor where the ``stand`` keyframe puts them: hip pitch, knee, tarsus and toe of both
+  legs are re-solved (Gauss–Newton) for the feet's pose and the rods' lengths; the keyframe is
+  edited in the compiled model.
+- ``model`` [fraction]: the earlier campaigns' composite, kept as shorthand: ``mass`` and
+  ``stiffness`` at the same magnitude.
+
+Every edit finds its parts by structure (the free joint's body, the toe joints' bodies, the world
+body's planes, the controller's joint names) rather than by geom name, so any Cassie MJCF the
+harness accepts works.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable, Iterable, Sequence
+
+import mujoco
+import numpy as np
+
+from . import terrain as T
+
+#: Source name -> (fixed id for seeding, unit). Ids never change: they seed the draws.
+SOURCES: dict[str, tuple[int, str]] = {
+    "none": (0, ""), "terrain": (1, "m"), "timing": (2, "s"), "push": (3, "N"), "model": (4, "×"),
+    "payload": (5, "kg"), "mass": (6, "×"), "stiffness": (7, "×"), "contact": (8, "s"), "height": (9, "m"),
+}
+#: Spring joints (the controller's names) whose stiffness ``stiffness`` scales.
+SPRINGS = [f"{j}_{s}" for s in ("left", "right") for j in ("knee_joint", "ankle_spring_joint")]
+#: Joints re-solved by the ``height`` source, per leg.
+HEIGHT_JOINTS = ("hip_pitch", "knee", "ankle_joint", "toe")
+
+
+def parse(text: str) -> list[tuple[str, float]]:
+    """``"terrain=0.03+timing=0.03"`` (or ``none``) -> sorted ``[(name, magnitude)]``; a clear
+    error naming an unknown source or a bad magnitude."""
+    out = []
+    for part in text.replace(" ", "").split("+"):
+        if not part:
+            continue
+        name, _, mag = part.partition("=")
+        if name not in SOURCES:
+            raise ValueError(f"unknown source {name!r} (one of {', '.join(SOURCES)})")
+        try:
+            value = float(mag) if mag else 0.0
+        except ValueError:
+            raise ValueError(f"source {name!r}: magnitude {mag!r} is not a number") from None
+        if name != "none" and not (value > 0 and np.isfinite(value)):
+            raise ValueError(f"source {name!r}: magnitude must be > 0, got {mag!r}")
+        out.append((name, value))
+    return normalise(out)
+
+
+def normalise(sources: Iterable[Sequence]) -> list[tuple[str, float]]:
+    """Sorted by name, ``none`` dropped when other sources are present, duplicates refused."""
+    out = sorted((str(n), float(m)) for n, m in sources)
+    names = [n for n, _ in out]
+    if len(set(names)) != len(names):
+        raise ValueError(f"a source appears twice in {out}")
+    real = [(n, m) for n, m in out if n != "none"]
+    return real or [("none", 0.0)]
+
+
+def label(sources: Sequence[Sequence]) -> str:
+    """The canonical text of a source list (``parse`` reads it back)."""
+    return "+".join(n if n == "none" else f"{n}={m:g}" for n, m in normalise(sources))
+
+
+def describe(name: str, mag: float) -> str:
+    """Human-readable magnitude."""
+    return {
+        "none": lambda: "none",
+        "terrain": lambda: f"terrain ±{mag * 100:g} cm",
+        "timing": lambda: f"timing ±{mag * 1000:g} ms",
+        "push": lambda: f"push {mag:g} N",
+        "model": lambda: f"model ×(1 ± {mag:g})",
+        "payload": lambda: f"payload +{mag:g} kg",
+        "mass": lambda: f"mass ×(1 ± {mag:g})",
+        "stiffness": lambda: f"springs ×(1 ± {mag:g})",
+        "contact": lambda: f"contact τ {mag * 1000:g} ms",
+        "height": lambda: f"start height ±{mag * 100:g} cm",
+    }[name]()
+
+
+def describe_all(sources: Sequence[Sequence]) -> str:
+    return " + ".join(describe(n, m) for n, m in normalise(sources))
+
+
+def rng(seed: int, source: str, magnitude: float) -> np.random.Generator:
+    """The generator of one source in one trial: seeded by (seed, source id, magnitude in µunits)."""
+    return np.random.default_rng([int(seed), SOURCES[source][0], int(round(magnitude * 1e6))])
+
+
+@dataclasses.dataclass
+class Built:
+    """A trial's model and hooks."""
+
+    model: mujoco.MjModel
+    perturb: Callable | None
+    clock_offset: float | Callable[[float], float]
+    draws: dict
+
+
+def _free_body(m: mujoco.MjModel) -> int:
+    free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    if not free:
+        raise KeyError("the model has no free joint for the pelvis")
+    return int(m.jnt_bodyid[free[0]])
+
+
+def _joint(m: mujoco.MjModel, name: str, joint_map: dict | None) -> int:
+    n = (joint_map or {}).get(name, name)
+    jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)
+    if jid < 0:
+        raise KeyError(f"joint {n!r} (controller joint {name!r}) not in the model")
+    return jid
+
+
+def apply_payload(m: mujoco.MjModel, kg: float) -> dict:
+    """Adds ``kg`` to the pelvis body's mass (at its centre of mass)."""
+    b = _free_body(m)
+    m.body_mass[b] += kg
+    return {"payload_kg": float(kg), "pelvis_mass": float(m.body_mass[b])}
+
+
+def apply_mass(m: mujoco.MjModel, gen: np.random.Generator, mag: float) -> dict:
+    """Every body's (id ≥ 1) mass and inertia × its own U(1 − mag, 1 + mag)."""
+    s = gen.uniform(1 - mag, 1 + mag, m.nbody - 1)
+    m.body_mass[1:] *= s
+    m.body_inertia[1:] *= s[:, None]
+    return {"mass_scales": [round(float(x), 6) for x in s]}
+
+
+def apply_stiffness(m: mujoco.MjModel, gen: np.random.Generator, mag: float, joint_map: dict | None = None) -> dict:
+    """Every spring joint's stiffness × its own U(1 − mag, 1 + mag)."""
+    s = gen.uniform(1 - mag, 1 + mag, len(SPRINGS))
+    for j, x in zip(SPRINGS, s):
+        m.jnt_stiffness[_joint(m, j, joint_map)] *= x
+    return {"stiffness_scales": [round(float(x), 6) for x in s]}
+
+
+def apply_contact(m: mujoco.MjModel, tau: float, joint_map: dict | None = None) -> dict:
+    """Foot/floor contacts get ``solref = (tau, 1)``: set on the foot geoms, the floor planes and
+    the footholds (MuJoCo mixes the two geoms' solref; equal values give that value)."""
+    if tau < 2 * m.opt.timestep and not (m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_REFSAFE):
+        raise ValueError(f"contact time constant {tau} s is below 2 × timestep = {2 * m.opt.timestep} s "
+                         "(MuJoCo would clamp it)")
+    gs = [g for feet in T.foot_geoms(m, joint_map) for g in feet] + T.ground_geoms(m)
+    for g in gs:
+        m.geom_solref[g] = (tau, 1.0)
+    return {"contact_tau": float(tau)}
+
+
+def _height_residual(m, d, legs, feet_target, ten_target):
+    mujoco.mj_fwdPosition(m, d)
+    r = []
+    for body, (p0, R0) in zip(legs, feet_target):
+        r.extend(d.xpos[body] - p0)
+        dq = np.zeros(3)
+        q_now, q0 = np.zeros(4), np.zeros(4)
+        mujoco.mju_mat2Quat(q_now, d.xmat[body])
+        mujoco.mju_mat2Quat(q0, R0.ravel())
+        mujoco.mju_subQuat(dq, q_now, q0)
+        r.extend(0.1 * dq)  # 0.1 m per rad: comparable with the position residual
+    r.extend(d.ten_length[ten_target[0]] - ten_target[1])
+    return np.array(r)
+
+
+def apply_height(m: mujoco.MjModel, gen: np.random.Generator, mag: float, joint_map: dict | None = None,
+                 keyframe: str = "stand") -> dict:
+    """Start pelvis height + δz, δz ~ U(−mag, mag): the ``keyframe``'s pelvis moved up by δz and the
+    legs re-solved so each foot body keeps its keyframe pose and every rod (tendon equality) its
+    keyframe length. Raises if no such keyframe or the solve leaves > 1 mm of residual."""
+    dz = float(gen.uniform(-mag, mag))
+    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, keyframe)
+    if key < 0:
+        raise KeyError(f"the height source needs the model's {keyframe!r} keyframe")
+    d = mujoco.MjData(m)
+    d.qpos[:] = m.key_qpos[key]
+    mujoco.mj_fwdPosition(m, d)
+    feet = [int(m.jnt_bodyid[_joint(m, j, joint_map)]) for j in T.FOOT_JOINTS]
+    target = [(d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy()) for b in feet]
+    tens = [int(m.eq_obj1id[i]) for i in range(m.neq) if m.eq_type[i] == mujoco.mjtEq.mjEQ_TENDON]
+    ten_target = (tens, d.ten_length[tens].copy())
+    adr = [int(m.jnt_qposadr[_joint(m, f"{j}_{s}", joint_map)]) for s in ("left", "right") for j in HEIGHT_JOINTS]
+    base = int(m.jnt_qposadr[[j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE][0]])
+    d.qpos[base + 2] += dz
+    x = d.qpos[adr].copy()
+    for _ in range(30):
+        d.qpos[adr] = x
+        r = _height_residual(m, d, feet, target, ten_target)
+        if np.max(np.abs(r)) < 1e-9:
+            break
+        J = np.zeros((len(r), len(adr)))
+        h = 1e-6
+        for i in range(len(adr)):
+            d.qpos[adr] = x
+            d.qpos[adr[i]] += h
+            J[:, i] = (_height_residual(m, d, feet, target, ten_target) - r) / h
+        x = x - np.linalg.lstsq(J, r, rcond=None)[0]
+    d.qpos[adr] = x
+    r = _height_residual(m, d, feet, target, ten_target)
+    if np.max(np.abs(r)) > 1e-3:
+        raise ValueError(f"start height {dz:+.3f} m: the legs cannot keep the feet and rods "
+                         f"(residual {np.max(np.abs(r)):.2g})")
+    m.key_qpos[key] = d.qpos
+    return {"start_dz": round(dz, 6), "start_height": float(d.qpos[base + 2])}
+
+
+def build(sources: Sequence[Sequence], seed: int, duration: float, path=None, joint_map: dict | None = None) -> Built:
+    """The trial's model, ``perturb`` hook, clock offset and draws for the composed ``sources``."""
+    srcs = normalise(sources)
+    names = dict(srcs)
+    if "model" in names:  # shorthand: mass and stiffness at the same magnitude
+        mag = names.pop("model")
+        for n in ("mass", "stiffness"):
+            if n in names:
+                raise ValueError(f"'model' already includes {n!r}")
+        expanded = [("mass", mag), ("stiffness", mag)]
+    else:
+        expanded = []
+    items = sorted([(n, m) for n, m in names.items() if n != "none"] + expanded)
+    m = T.build_model(terrain="terrain" in names, path=path, joint_map=joint_map)
+    draws: dict = {}
+    hooks, offset = [], 0.0
+    for name, mag in items:
+        gen = rng(seed, name, mag)  # "model=x" draws exactly as "mass=x+stiffness=x"
+        if name == "payload":
+            draws.update(apply_payload(m, mag))
+        elif name == "mass":
+            draws.update(apply_mass(m, gen, mag))
+        elif name == "stiffness":
+            draws.update(apply_stiffness(m, gen, mag, joint_map))
+        elif name == "contact":
+            draws.update(apply_contact(m, mag, joint_map))
+        elif name == "height":
+            draws.update(apply_height(m, gen, mag, joint_map))
+        elif name == "terrain":
+            hooks.append(T.Footholds(m, gen, mag))
+        elif name == "push":
+            hooks.append(T.Pushes(m, gen, mag))
+        elif name == "timing":
+            offset = T.ClockJitter(gen, mag, duration)
+    mujoco.mj_setConst(m, mujoco.MjData(m))  # subtree masses etc. after the mass edits
+    perturb = None if not hooks else hooks[0] if len(hooks) == 1 else T.Chain(*hooks)
+    return Built(m, perturb, offset, draws)

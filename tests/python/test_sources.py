@@ -1,0 +1,122 @@
+"""Composable uncertainty sources (cassie_control.sources): each edit takes effect as stated, draws
+depend on (seed, source, magnitude) only, and nothing depends on our geom names."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from cassie_control import model_path
+from cassie_control import sources as S
+from cassie_control import terrain as T
+
+
+def _nominal():
+    return T.build_model(terrain=False)
+
+
+def test_parse_label_roundtrip_and_errors():
+    assert S.parse("timing=0.03+terrain=0.02") == [("terrain", 0.02), ("timing", 0.03)]
+    assert S.label(S.parse("timing=0.03+terrain=0.02")) == "terrain=0.02+timing=0.03"
+    assert S.parse("none") == [("none", 0.0)]
+    with pytest.raises(ValueError, match="unknown source 'wind'"):
+        S.parse("wind=3")
+    with pytest.raises(ValueError, match="magnitude must be > 0"):
+        S.parse("payload=-5")
+    with pytest.raises(ValueError, match="twice"):
+        S.parse("mass=0.1+mass=0.2")
+
+
+def test_payload_adds_mass_to_the_pelvis_only():
+    m0 = _nominal()
+    b = S.build(S.parse("payload=5"), seed=0, duration=1.0)
+    assert b.model.body_mass.sum() == pytest.approx(m0.body_mass.sum() + 5.0)
+    pelvis = mujoco.mj_name2id(m0, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
+    assert b.model.body_mass[pelvis] == pytest.approx(m0.body_mass[pelvis] + 5.0)
+    assert b.model.body_subtreemass[0] == pytest.approx(m0.body_subtreemass[0] + 5.0)  # mj_setConst ran
+
+
+def test_mass_and_stiffness_scales_are_per_part_within_bounds_and_composable():
+    m0 = _nominal()
+    a = S.build(S.parse("mass=0.2"), seed=4, duration=1.0)
+    s = np.array(a.draws["mass_scales"])
+    assert s.shape == (m0.nbody - 1,) and np.all(np.abs(s - 1) <= 0.2) and np.std(s) > 0.01
+    np.testing.assert_allclose(a.model.body_mass[1:], m0.body_mass[1:] * s, rtol=1e-6)
+    np.testing.assert_allclose(a.model.body_inertia[1:], m0.body_inertia[1:] * s[:, None], rtol=1e-6)
+    k = S.build(S.parse("stiffness=0.2"), seed=4, duration=1.0)
+    ks = k.draws["stiffness_scales"]
+    for j, x in zip(S.SPRINGS, ks):
+        jid = mujoco.mj_name2id(m0, mujoco.mjtObj.mjOBJ_JOINT, j)
+        assert k.model.jnt_stiffness[jid] == pytest.approx(m0.jnt_stiffness[jid] * x, rel=1e-6)
+    # Composition does not change any source's draws (conditions and cells pair exactly) ...
+    both = S.build(S.parse("stiffness=0.2+mass=0.2+timing=0.03"), seed=4, duration=1.0)
+    assert both.draws["mass_scales"] == a.draws["mass_scales"] and both.draws["stiffness_scales"] == ks
+    # ... and 'model' is mass + stiffness at one magnitude; another seed draws otherwise.
+    assert S.build(S.parse("model=0.2"), seed=4, duration=1.0).draws == both.draws
+    assert S.build(S.parse("mass=0.2"), seed=5, duration=1.0).draws["mass_scales"] != a.draws["mass_scales"]
+
+
+def test_contact_time_constant_on_every_foot_and_floor_geom():
+    b = S.build(S.parse("contact=0.004+terrain=0.02"), seed=0, duration=1.0)
+    m = b.model
+    gs = [g for f in T.foot_geoms(m) for g in f] + T.ground_geoms(m)
+    assert len(T.ground_geoms(m)) == 3  # floor + two footholds
+    np.testing.assert_allclose(m.geom_solref[gs], [[0.004, 1.0]] * len(gs))
+    with pytest.raises(ValueError, match="2 × timestep"):
+        S.build(S.parse("contact=0.0005"), seed=0, duration=1.0)
+
+
+def test_start_height_keeps_feet_and_rods():
+    m0 = _nominal()
+    b = S.build(S.parse("height=0.05"), seed=2, duration=1.0)
+    dz = b.draws["start_dz"]
+    assert 0.005 < abs(dz) <= 0.05
+    d0, d1 = mujoco.MjData(m0), mujoco.MjData(b.model)
+    d0.qpos[:] = m0.key_qpos[0]
+    d1.qpos[:] = b.model.key_qpos[0]
+    mujoco.mj_forward(m0, d0)
+    mujoco.mj_forward(b.model, d1)
+    assert d1.qpos[2] - d0.qpos[2] == pytest.approx(dz, abs=1e-6)  # the draw is recorded to 1 µm
+    for j in T.FOOT_JOINTS:
+        body = m0.jnt_bodyid[mujoco.mj_name2id(m0, mujoco.mjtObj.mjOBJ_JOINT, j)]
+        np.testing.assert_allclose(d1.xpos[body], d0.xpos[body], atol=1e-4)
+        np.testing.assert_allclose(d1.xmat[body], d0.xmat[body], atol=1e-3)
+    np.testing.assert_allclose(d1.ten_length, d0.ten_length, atol=1e-5)  # rods keep their length
+
+
+def test_disturbance_draws_depend_on_seed_source_and_magnitude_only():
+    def heights(srcs, seed):
+        b = S.build(S.parse(srcs), seed=seed, duration=4.0)
+        hook = b.perturb if isinstance(b.perturb, T.Footholds) else next(h for h in b.perturb.hooks if isinstance(h, T.Footholds))
+        return [hook.rng.uniform() for _ in range(3)]
+
+    assert heights("terrain=0.02", 1) == heights("terrain=0.02+push=60", 1)
+    assert heights("terrain=0.02", 1) != heights("terrain=0.02", 2)
+    j1 = S.build(S.parse("timing=0.03"), seed=1, duration=4.0).clock_offset
+    j2 = S.build(S.parse("timing=0.03+mass=0.1"), seed=1, duration=4.0).clock_offset
+    assert [j1(x) for x in (2.1, 3.3)] == [j2(x) for x in (2.1, 3.3)] and j1(3.3) != 0.0
+
+
+def test_feet_found_by_body_not_by_geom_name(tmp_path):
+    """A model whose foot geoms and floor have other names still gets its footholds, contact
+    time constant and the foothold's foot height."""
+    spec = mujoco.MjSpec.from_file(str(model_path("mjcf")))
+    for g in spec.geoms:
+        if g.name in ("foot_left", "foot_right", "floor"):
+            g.name = "x_" + g.name
+    path = tmp_path / "renamed.xml"
+    path.write_text(spec.to_xml())
+    m = T.build_model(terrain=True, path=path)
+    feet = T.foot_geoms(m)
+    assert [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, f[0]) for f in feet] == ["x_foot_left", "x_foot_right"]
+    # Each foot collides only with its own foothold.
+    left, right = (mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"terrain_{s}") for s in ("left", "right"))
+    assert m.geom_contype[left] & m.geom_conaffinity[feet[0][0]] and not m.geom_contype[left] & m.geom_conaffinity[feet[1][0]]
+    assert m.geom_contype[right] & m.geom_conaffinity[feet[1][0]]
+    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "x_floor")
+    assert not (m.geom_contype[floor] & m.geom_conaffinity[feet[0][0]]) and not (m.geom_contype[feet[0][0]] & m.geom_conaffinity[floor])
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    mujoco.mj_forward(m, d)
+    hook = T.Footholds(m, np.random.default_rng(0), 0.02)
+    z = min(T.lowest_point(m, d, g) for g in hook.feet[0])
+    assert abs(z) < 0.01  # standing: the sole is at the floor
