@@ -225,11 +225,11 @@ def _lowest_foot_point(m: mujoco.MjModel, d: mujoco.MjData, feet: list[list[int]
     """Lowest world z of the foot geoms (capsules and spheres exact, others by bounding radius)."""
     low = np.inf
     for g in (g for gs in feet for g in gs):
-        c, r = d.geom_xpos[g], m.geom_size[g, 0]
-        if m.geom_type[g] in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
+        c, r, typ = d.geom_xpos[g], m.geom_size[g, 0], int(m.geom_type[g])
+        if typ in (int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_CYLINDER)):
             axis = d.geom_xmat[g].reshape(3, 3)[:, 2] * m.geom_size[g, 1]
             z = min(c[2] + axis[2], c[2] - axis[2]) - r
-        elif m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
+        elif typ == int(mujoco.mjtGeom.mjGEOM_SPHERE):
             z = c[2] - r
         else:
             z = c[2] - m.geom_rbound[g]
