@@ -61,6 +61,9 @@ pub struct StepInfo {
     pub iterations: u32,
     /// How the QP was solved (constraint screening).
     pub qp_path: osc::SolvePath,
+    /// Why the velocity command of this tick was refused (`None`: accepted). A refused command
+    /// is not used: the gait goes on toward the last accepted one.
+    pub command_rejection: Option<fsm::CommandRejection>,
 }
 
 /// The running controller. See the crate docs.
@@ -214,7 +217,15 @@ impl Controller {
         let mut u = [0.0; 10];
         u.copy_from_slice(out.u.as_slice());
         let qp_path = self.osc.solve_path(stance);
-        let info = StepInfo { mode, alpha, status, command: out.command, iterations: out.iterations, qp_path };
+        let info = StepInfo {
+            mode,
+            alpha,
+            status,
+            command: out.command,
+            iterations: out.iterations,
+            qp_path,
+            command_rejection: self.filter.rejection(),
+        };
         self.record.fill(t, q, v, &self.filter.output(), &info, impact_foot, &u, solve_time, &self.osc, &self.references);
         (u, info)
     }
@@ -247,7 +258,7 @@ impl Controller {
         let stance_side = mode_now.stance_side().unwrap_or(mode_now.last_stance_side());
         let c = &self.cassie.contacts[stance_side.index()];
         let ground = 0.5 * (point_position(&self.data, c[0].body, &c[0].point).z + point_position(&self.data, c[1].body, &c[1].point).z);
-        let gait_in = GaitInput { pelvis_height: p_pelvis.z - ground, pelvis_vertical_velocity: v[2] };
+        let gait_in = GaitInput { pelvis_height: p_pelvis.z - ground, pelvis_vertical_velocity: v[2], contact: contacts, ..GaitInput::NONE };
         let out = self.fsm.update(t, &gait_in).ok()?;
 
         // Latch each foot's position relative to the pelvis during its own stance.

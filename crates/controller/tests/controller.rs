@@ -101,3 +101,24 @@ fn a_tick_allocates_only_inside_clarabel() {
     assert!(solver_calls > 0, "the solver was never called");
     assert_eq!(alloc_counter::count(), solver_calls);
 }
+
+#[test]
+fn bad_commands_are_refused_and_the_gait_goes_on() {
+    let mut c = Controller::shipped().expect("controller");
+    let (q, v) = stand();
+    let ok = Command { vx: 0.5, vy: 0.0, yaw_rate: 0.0 };
+    for k in 0..50 {
+        let (_, info) = c.step(k as f64 * 1e-3, &q, &v, ok, None);
+        assert_eq!(info.command_rejection, None);
+    }
+    for (k, bad) in [Command { vx: f64::NAN, ..ok }, Command { vx: 50.0, ..ok }, Command { yaw_rate: f64::INFINITY, ..ok }].iter().enumerate() {
+        let (u, info) = c.step((50 + k) as f64 * 1e-3, &q, &v, *bad, None);
+        assert!(info.status.is_usable(), "{bad:?}: {:?}", info.status);
+        assert_eq!(info.command, osc::Command::Qp);
+        assert!(u.iter().all(|x| x.is_finite()));
+        assert!(info.command_rejection.is_some(), "{bad:?}");
+    }
+    // The filtered command kept ramping toward 0.5 m/s, not 50 or NaN.
+    let vx = c.record().command[0];
+    assert!(vx.is_finite() && vx > 0.0 && vx < 0.5, "{vx}");
+}

@@ -13,7 +13,9 @@ pub const SWITCH_TOLERANCE: f64 = 1e-9;
 /// time gap the current mode is restarted at the new time.
 pub const MAX_SWITCHES_PER_UPDATE: usize = 16;
 
-/// Measured kinematics for the variable-timing predictions (ignored by the paper's fixed clock).
+/// What the event-driven clock reads each update (ignored by the paper's fixed clock): measured
+/// kinematics for the SLIP predictions, the sensed foot contacts for touchdown timing, and the
+/// nominal durations of the speed schedule and start ramp.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GaitInput {
     /// Pelvis-origin height above the stance ground (m): pelvis z minus the mean z of the stance
@@ -21,11 +23,26 @@ pub struct GaitInput {
     pub pelvis_height: f64,
     /// Pelvis vertical velocity ż in world (m/s, up positive).
     pub pelvis_vertical_velocity: f64,
+    /// Nominal stance duration for a stance entered now (s); NaN: `settings.stance_duration`.
+    /// Read only with `scheduled_durations`.
+    pub stance_duration: f64,
+    /// Nominal flight duration for a flight entered now (s); NaN: `settings.flight_duration`.
+    /// Read only with `scheduled_durations`.
+    pub flight_duration: f64,
+    /// Sensed foot contact [left, right] (`None`: not sensed). Read by the touchdown rules.
+    pub contact: Option<[bool; 2]>,
 }
 
 impl GaitInput {
-    /// "No measurement" (NaN): with variable timing, durations fall back to the nominal ones.
-    pub const NONE: GaitInput = GaitInput { pelvis_height: f64::NAN, pelvis_vertical_velocity: f64::NAN };
+    /// "No measurement" (NaN, no contact): durations fall back to the nominal ones and the
+    /// touchdown rules do nothing.
+    pub const NONE: GaitInput = GaitInput {
+        pelvis_height: f64::NAN,
+        pelvis_vertical_velocity: f64::NAN,
+        stance_duration: f64::NAN,
+        flight_duration: f64::NAN,
+        contact: None,
+    };
 }
 
 /// The 6-value timing vector of the authors' scheduler (controller-spec §1.2), all in s.
@@ -100,6 +117,13 @@ pub struct FsmOutput {
 /// * Fixed timing (default, the paper's): the mode is a pure function of t, computed from the
 ///   stride count and the offsets in the stride, never by accumulating steps, so it does not drift
 ///   over long runs and a jump in t is handled in O(1).
+/// * Event-driven (any of `variable_timing`, `scheduled_durations`, `touchdown`): each mode's
+///   duration is fixed on entering it: the nominal one (from [`GaitInput`] with
+///   `scheduled_durations`), scaled by the SLIP prediction with `variable_timing`. With
+///   `touchdown.end_flight_on_contact` a sensed touchdown of the landing foot ends the flight at
+///   that update; with `touchdown.max_flight_extension` > 0 a touchdown not sensed by the planned
+///   end holds the flight until contact or the bound. The projection's α then follows the
+///   actual touchdown (the stance start) and the predicted next one.
 /// * Variable timing (the authors' HEAD): on entering a stance,
 ///   T = T_s·clamp(z/L0, 1 ∓ 0.2); on entering a flight, the ballistic time to fall back to L0,
 ///   T = (ż + √(ż² − 2g(L0 − z)))/g clamped to T_f·[0.9, 1.1] (0.9·T_f if the discriminant is
@@ -130,6 +154,8 @@ pub struct Fsm {
     /// Variable timing: [stance, flight] durations assumed for modes not yet entered (the last
     /// ones predicted).
     predicted: [f64; 2],
+    /// Event-driven clock: the current mode's planned duration before any touchdown extension (s).
+    planned: f64,
 }
 
 impl Fsm {
@@ -147,6 +173,7 @@ impl Fsm {
             starts: [settings.start_time; 4],
             duration: settings.nominal_duration(settings.initial_mode),
             predicted: [settings.stance_duration, settings.flight_duration],
+            planned: settings.nominal_duration(settings.initial_mode),
         };
         fsm.reset_schedule();
         Ok(fsm)
@@ -177,6 +204,23 @@ impl Fsm {
         Ok(())
     }
 
+    /// Restart the gait like [`Fsm::restart`], with `input`'s scheduled durations (and SLIP
+    /// prediction, if on) for the first mode, as if it had just been entered.
+    ///
+    /// # Errors
+    /// As [`Fsm::restart`]; the clock is unchanged.
+    pub fn restart_with(&mut self, t: f64, mode: Mode, input: &GaitInput) -> Result<(), FsmError> {
+        self.restart(t, mode)?;
+        if self.settings.event_driven() {
+            self.duration = self.predict(mode, input);
+            self.planned = self.duration;
+            let nominal = [self.nominal(Mode::LeftStance, input), self.nominal(Mode::LeftFlight, input)];
+            self.predicted = nominal;
+            self.predicted[usize::from(!mode.is_stance())] = self.duration;
+        }
+        Ok(())
+    }
+
     /// Advance the clock to `t` (s) and evaluate it. `input` is used only with variable timing,
     /// at the ticks where a new mode is entered. Calling again with the same `t` is allowed.
     ///
@@ -189,7 +233,7 @@ impl Fsm {
             return Err(FsmError::BeforeStart { t, start: self.settings.start_time });
         }
         self.last_t = t;
-        let (mode, starts) = if self.settings.variable_timing { self.advance_variable(t, input) } else { self.fixed_schedule(t) };
+        let (mode, starts) = if self.settings.event_driven() { self.advance_variable(t, input) } else { self.fixed_schedule(t) };
         let out = self.output(t, mode, &starts);
         self.last = Some(out);
         Ok(out)
@@ -211,6 +255,7 @@ impl Fsm {
         let s = &self.settings;
         self.mode = s.initial_mode;
         self.duration = s.nominal_duration(s.initial_mode);
+        self.planned = self.duration;
         self.predicted = [s.stance_duration, s.flight_duration];
         self.starts[0] = s.start_time;
         for k in 1..4 {
@@ -255,21 +300,48 @@ impl Fsm {
         (mode, starts)
     }
 
-    /// Variable timing: replay the switches up to t, predicting each new mode's duration.
+    /// Event-driven clock: replay the switches up to t, predicting each new mode's duration; a
+    /// touchdown sensed in flight ends it at once, a late one extends it within the bound.
     fn advance_variable(&mut self, t: f64, input: &GaitInput) -> (Mode, [f64; 7]) {
+        let td = self.settings.touchdown;
         let mut switches = 0;
-        while t + SWITCH_TOLERANCE >= self.starts[0] + self.duration {
+        loop {
             if switches == MAX_SWITCHES_PER_UPDATE {
                 // Time gap: restart the current mode now.
                 self.starts[0] = t;
                 break;
             }
-            let start = self.starts[0] + self.duration;
-            self.starts = [start, self.starts[0], self.starts[1], self.starts[2]];
+            let end = self.starts[0] + self.duration;
+            let flight = !self.mode.is_stance();
+            let landed = input.contact.is_some_and(|c| c[self.mode.next_stance_side().index()]);
+            let extending = flight && t + SWITCH_TOLERANCE >= self.starts[0] + self.planned;
+            let early = flight && landed && (td.end_flight_on_contact || extending) && t - self.starts[0] >= td.min_flight;
+            let switch_at = if early {
+                t
+            } else if t + SWITCH_TOLERANCE >= end {
+                let limit = self.starts[0] + self.planned + td.max_flight_extension;
+                if flight && input.contact.is_some() && !landed && td.max_flight_extension > 0.0 {
+                    if t + SWITCH_TOLERANCE < limit {
+                        // Late touchdown: hold the flight until contact or the bound.
+                        self.duration = t - self.starts[0];
+                        break;
+                    }
+                    limit
+                } else {
+                    end
+                }
+            } else {
+                break;
+            };
+            self.starts = [switch_at, self.starts[0], self.starts[1], self.starts[2]];
             self.mode = self.mode.next();
             self.duration = self.predict(self.mode, input);
+            self.planned = self.duration;
             self.predicted[usize::from(!self.mode.is_stance())] = self.duration;
             switches += 1;
+            if early {
+                break;
+            }
         }
         let mut starts = [0.0; 7];
         for k in 0..4 {
@@ -283,23 +355,34 @@ impl Fsm {
         (self.mode, starts)
     }
 
+    /// Nominal duration (s) of `mode` entered now: the scheduled one if given, else the setting.
+    fn nominal(&self, mode: Mode, input: &GaitInput) -> f64 {
+        let s = &self.settings;
+        let scheduled = if mode.is_stance() { input.stance_duration } else { input.flight_duration };
+        if s.scheduled_durations && scheduled.is_finite() && scheduled > 0.0 { scheduled } else { s.nominal_duration(mode) }
+    }
+
     /// Predicted duration (s) of `mode` entered now (controller-spec §1.2).
     fn predict(&self, mode: Mode, input: &GaitInput) -> f64 {
         let s = &self.settings;
+        let nominal = self.nominal(mode, input);
+        if !s.variable_timing {
+            return nominal;
+        }
         let z = input.pelvis_height;
         let zd = input.pelvis_vertical_velocity;
         if mode.is_stance() {
             if !z.is_finite() {
-                return s.stance_duration;
+                return nominal;
             }
             let a = s.stance_scale_limit;
-            s.stance_duration * (z / s.rest_length).clamp(1.0 - a, 1.0 + a)
+            nominal * (z / s.rest_length).clamp(1.0 - a, 1.0 + a)
         } else {
             if !(z.is_finite() && zd.is_finite()) {
-                return s.flight_duration;
+                return nominal;
             }
             let b = s.flight_scale_limit;
-            let (lo, hi) = ((1.0 - b) * s.flight_duration, (1.0 + b) * s.flight_duration);
+            let (lo, hi) = ((1.0 - b) * nominal, (1.0 + b) * nominal);
             let disc = zd * zd - 2.0 * s.gravity * (s.rest_length - z);
             if disc <= 0.0 { lo } else { ((zd + disc.sqrt()) / s.gravity).clamp(lo, hi) }
         }

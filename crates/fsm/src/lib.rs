@@ -46,8 +46,8 @@ pub use clock::{Fsm, FsmOutput, GaitInput, GaitTiming, ImpactBlend, MAX_SWITCHES
 pub use error::FsmError;
 pub use mode::{Mode, Side};
 pub use references::{
-    Command, CommandFilter, CommandFilterSettings, HeadingReference, HeadingSettings, HeadingTarget, RaibertSettings, ReferenceSettings,
+    Command, CommandFilter, CommandFilterSettings, CommandRejection, HeadingReference, HeadingSettings, HeadingTarget, RaibertSettings, ReferenceSettings,
     SlipSettings, SlipTargetKind, SwingEndCondition, SwingSample, SwingSettings, SwingTrajectory, clamp_footstep, raibert_footstep,
     slip_length_target, slip_pelvis_target, toe_target, yaw_of,
 };
-pub use settings::{BlendSettings, BlendShape, FsmSettings, GaitSettings};
+pub use settings::{BlendSettings, BlendShape, FsmSettings, GaitSettings, TouchdownSettings};

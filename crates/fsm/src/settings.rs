@@ -9,7 +9,7 @@
 use serde::Deserialize;
 
 use crate::Mode;
-use crate::error::{FsmError, finite, positive};
+use crate::error::{FsmError, finite, non_negative, positive};
 use crate::references::ReferenceSettings;
 
 /// Shape of the impact blend α(t) (controller-spec §3).
@@ -55,6 +55,48 @@ impl BlendSettings {
     }
 }
 
+/// How sensed touchdowns move the event-driven clock's flight ends (all off: the paper's clock).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TouchdownSettings {
+    /// A touchdown of the landing foot sensed in flight ends the flight at that update (the
+    /// stance starts then). Default false.
+    pub end_flight_on_contact: bool,
+    /// A touchdown not sensed by the planned end of a flight holds the flight up to this long
+    /// past it (s); 0 switches on time. Default 0.
+    pub max_flight_extension: f64,
+    /// Sensed contact ends a flight only after it has lasted this long (s): debounces the
+    /// liftoff. Default 0.
+    pub min_flight: f64,
+}
+
+impl Default for TouchdownSettings {
+    fn default() -> Self {
+        Self { end_flight_on_contact: false, max_flight_extension: 0.0, min_flight: 0.0 }
+    }
+}
+
+impl TouchdownSettings {
+    /// Whether any rule is on.
+    #[must_use]
+    pub fn any(&self) -> bool {
+        self.end_flight_on_contact || self.max_flight_extension > 0.0
+    }
+
+    /// Check: the times finite and ≥ 0, the extension ≤ 0.2 s.
+    ///
+    /// # Errors
+    /// [`FsmError::InvalidSetting`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), FsmError> {
+        non_negative(self.max_flight_extension, "touchdown.max_flight_extension")?;
+        non_negative(self.min_flight, "touchdown.min_flight")?;
+        if self.max_flight_extension > 0.2 {
+            return Err(FsmError::InvalidSetting { field: "touchdown.max_flight_extension", reason: "must be <= 0.2 s" });
+        }
+        Ok(())
+    }
+}
+
 /// Settings of the gait clock [`crate::Fsm`].
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -79,6 +121,11 @@ pub struct GaitSettings {
     pub flight_scale_limit: f64,
     /// Gravity magnitude for the ballistic flight prediction (m/s²). Default 9.81.
     pub gravity: f64,
+    /// Take each mode's nominal duration from [`crate::GaitInput`] (the controller's speed
+    /// schedule and start ramp) instead of the two fixed ones. Default false.
+    pub scheduled_durations: bool,
+    /// Touchdown-timing rules. Default: off.
+    pub touchdown: TouchdownSettings,
     /// Impact blend α(t).
     pub blend: BlendSettings,
 }
@@ -95,6 +142,8 @@ impl Default for GaitSettings {
             stance_scale_limit: 0.2,
             flight_scale_limit: 0.1,
             gravity: 9.81,
+            scheduled_durations: false,
+            touchdown: TouchdownSettings::default(),
             blend: BlendSettings::default(),
         }
     }
@@ -106,6 +155,13 @@ impl GaitSettings {
     #[must_use]
     pub fn authors() -> Self {
         Self { flight_duration: 0.09, variable_timing: true, ..Self::default() }
+    }
+
+    /// Whether the clock is event-driven (durations fixed on entering each mode) rather than the
+    /// paper's closed-form function of time.
+    #[must_use]
+    pub fn event_driven(&self) -> bool {
+        self.variable_timing || self.scheduled_durations || self.touchdown.any()
     }
 
     /// Nominal stride period 2(T_s + T_f) (s).
@@ -136,6 +192,7 @@ impl GaitSettings {
                 return Err(FsmError::InvalidSetting { field, reason: "must be in [0, 1)" });
             }
         }
+        self.touchdown.validate()?;
         self.blend.validate()
     }
 }

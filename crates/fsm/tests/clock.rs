@@ -190,7 +190,7 @@ fn entered_duration(settings: GaitSettings, target: Mode, input: GaitInput) -> f
 fn variable_timing_predictions_and_clamps() {
     let s = GaitSettings::default();
     let g = 9.81;
-    let input = |z: f64, zd: f64| GaitInput { pelvis_height: z, pelvis_vertical_velocity: zd };
+    let input = |z: f64, zd: f64| GaitInput { pelvis_height: z, pelvis_vertical_velocity: zd, ..GaitInput::NONE };
     // Stance: T_s·clamp(z/L0, 0.8, 1.2).
     assert!((entered_duration(s, Mode::RightStance, input(0.85 * 1.1, 0.0)) - 0.33).abs() < 1e-12);
     assert!((entered_duration(s, Mode::RightStance, input(2.0, 0.0)) - 0.36).abs() < 1e-12);
@@ -214,7 +214,7 @@ fn variable_timing_predictions_and_clamps() {
 #[test]
 fn variable_timing_with_nominal_input_matches_fixed_clock() {
     let s = GaitSettings::default();
-    let nominal = GaitInput { pelvis_height: 0.85, pelvis_vertical_velocity: 9.81 * 0.1 / 2.0 };
+    let nominal = GaitInput { pelvis_height: 0.85, pelvis_vertical_velocity: 9.81 * 0.1 / 2.0, ..GaitInput::NONE };
     let mut fixed = clock(s);
     let mut var = clock(GaitSettings { variable_timing: true, ..s });
     for tick in 0..40_000u64 {
@@ -238,4 +238,116 @@ fn variable_timing_survives_a_time_gap() {
     let out = fsm.update(100.0, &GaitInput::NONE).unwrap();
     assert!(out.mode_start <= 100.0 && out.mode_end > 100.0);
     assert!((0.0..=1.0).contains(&out.phase));
+}
+
+// ---------- Event-driven clock: touchdown timing and scheduled durations ----------
+
+fn contact(left: bool, right: bool) -> GaitInput {
+    GaitInput { contact: Some([left, right]), ..GaitInput::NONE }
+}
+
+#[test]
+fn early_touchdown_ends_flight_within_one_tick() {
+    let s = GaitSettings { touchdown: fsm::TouchdownSettings { end_flight_on_contact: true, ..Default::default() }, ..GaitSettings::default() };
+    let mut fsm = clock(s);
+    let dt = 0.001;
+    // LS 0.30 s, then LF; the right foot (landing in RS) touches at 0.345 s, 55 ms before nominal.
+    let mut entered = None;
+    let mut at_360 = None;
+    for k in 0..=400 {
+        let t = k as f64 * dt;
+        let right = t >= 0.345 - 1e-12;
+        let out = fsm.update(t, &contact(t < 0.3, right)).unwrap();
+        if k == 360 {
+            at_360 = Some(out);
+        }
+        if out.mode == Mode::RightStance && entered.is_none() {
+            entered = Some((t, out.mode_start));
+        }
+        if t < 0.345 - 1e-12 {
+            assert_ne!(out.mode, Mode::RightStance, "t = {t}");
+        }
+    }
+    let (t_seen, start) = entered.expect("right stance entered");
+    assert!((t_seen - 0.345).abs() < 1e-9 && (start - 0.345).abs() < 1e-9, "{t_seen} {start}");
+    // The stance keeps its nominal length from the actual touchdown, and α centres on it.
+    let out = at_360.unwrap();
+    assert!((out.mode_end - (0.345 + 0.30)).abs() < 1e-9);
+    assert!((out.blend.impact_time - 0.345).abs() < 1e-9);
+    // The same run with the rule off switches on time.
+    let mut plain = clock(GaitSettings::default());
+    assert_eq!(plain.update(0.346, &contact(false, true)).unwrap().mode, Mode::LeftFlight);
+}
+
+#[test]
+fn contact_before_min_flight_does_not_end_it() {
+    let td = fsm::TouchdownSettings { end_flight_on_contact: true, min_flight: 0.02, ..Default::default() };
+    let mut fsm = clock(GaitSettings { touchdown: td, ..GaitSettings::default() });
+    fsm.update(0.0, &contact(true, false)).unwrap();
+    assert_eq!(fsm.update(0.31, &contact(true, true)).unwrap().mode, Mode::LeftFlight);
+    let out = fsm.update(0.321, &contact(true, true)).unwrap();
+    assert_eq!(out.mode, Mode::RightStance);
+    assert!((out.mode_start - 0.321).abs() < 1e-9);
+}
+
+#[test]
+fn late_touchdown_extends_flight_within_the_bound() {
+    let td = fsm::TouchdownSettings { max_flight_extension: 0.03, ..Default::default() };
+    let mut fsm = clock(GaitSettings { touchdown: td, ..GaitSettings::default() });
+    let dt = 0.001;
+    // Nominal touchdown 0.40 s; the right foot lands at 0.412 s: flight held until then.
+    let mut start = None;
+    for k in 0..=450 {
+        let t = k as f64 * dt;
+        let out = fsm.update(t, &contact(t < 0.3, t >= 0.412 - 1e-12)).unwrap();
+        assert!(out.phase >= 0.0 && out.phase <= 1.0 && out.mode_end >= t - 1e-12, "t = {t}: {out:?}");
+        if out.mode == Mode::RightStance && start.is_none() {
+            start = Some(out.mode_start);
+        }
+    }
+    assert!((start.unwrap() - 0.412).abs() < 1e-9, "{start:?}");
+    // Never touching: the flight ends at the bound, 30 ms late.
+    let mut fsm = clock(GaitSettings { touchdown: td, ..GaitSettings::default() });
+    let mut start = None;
+    for k in 0..=450 {
+        let t = k as f64 * dt;
+        let out = fsm.update(t, &contact(t < 0.3, false)).unwrap();
+        if out.mode == Mode::RightStance && start.is_none() {
+            start = Some(out.mode_start);
+        }
+    }
+    assert!((start.unwrap() - 0.43).abs() < 1e-9, "{start:?}");
+}
+
+#[test]
+fn scheduled_durations_are_read_on_entering_each_mode() {
+    let mut fsm = clock(GaitSettings { scheduled_durations: true, ..GaitSettings::default() });
+    let sched = |ts: f64, tf: f64| GaitInput { stance_duration: ts, flight_duration: tf, ..GaitInput::NONE };
+    // The first LS was planned with the settings (0.30 s); LF entered at 0.30 with 0.05 s.
+    fsm.update(0.0, &sched(0.2, 0.05)).unwrap();
+    let out = fsm.update(0.30, &sched(0.2, 0.05)).unwrap();
+    assert_eq!(out.mode, Mode::LeftFlight);
+    assert!((out.mode_end - 0.35).abs() < 1e-12);
+    // RS entered at 0.35 with 0.22 s (a schedule that moved since).
+    let out = fsm.update(0.35, &sched(0.22, 0.08)).unwrap();
+    assert_eq!(out.mode, Mode::RightStance);
+    assert!((out.mode_end - 0.57).abs() < 1e-12, "{out:?}");
+    // Ignored without the flag; NaN falls back to the setting.
+    let mut plain = clock(GaitSettings::default());
+    assert!((plain.update(0.0, &sched(0.2, 0.05)).unwrap().mode_end - 0.30).abs() < 1e-12);
+    let mut f = clock(GaitSettings { scheduled_durations: true, ..GaitSettings::default() });
+    f.update(0.0, &GaitInput::NONE).unwrap();
+    assert!((f.update(0.30, &GaitInput::NONE).unwrap().mode_end - 0.40).abs() < 1e-12);
+    // restart_with plans the first mode from the input.
+    f.restart_with(1.0, Mode::LeftStance, &sched(0.18, 0.03)).unwrap();
+    let out = f.update(1.0, &sched(0.18, 0.03)).unwrap();
+    assert!((out.mode_end - 1.18).abs() < 1e-12 && (out.next_impact_time - 1.21).abs() < 1e-12, "{out:?}");
+}
+
+#[test]
+fn touchdown_settings_are_validated() {
+    let bad = fsm::TouchdownSettings { max_flight_extension: -0.01, ..Default::default() };
+    assert!(Fsm::new(GaitSettings { touchdown: bad, ..GaitSettings::default() }).is_err());
+    let bad = fsm::TouchdownSettings { max_flight_extension: 0.5, ..Default::default() };
+    assert!(Fsm::new(GaitSettings { touchdown: bad, ..GaitSettings::default() }).is_err());
 }

@@ -243,7 +243,7 @@ fn toe_target_levels_a_tilted_foot() {
 
 #[test]
 fn command_filter_rate_limits_then_low_passes() {
-    let mut f = CommandFilter::new(CommandFilterSettings::default()).unwrap();
+    let mut f = CommandFilter::new(CommandFilterSettings { yaw_rate_range: [-3.0, 3.0], ..Default::default() }).unwrap();
     let step = Command { vx: 1.0, vy: -0.3, yaw_rate: 2.0 };
     let dt = 0.001;
     let mut prev = f.output();
@@ -263,15 +263,52 @@ fn command_filter_rate_limits_then_low_passes() {
     assert!((prev.vx - 1.0).abs() < 1e-6 && (prev.vy + 0.3).abs() < 1e-6 && (prev.yaw_rate - 2.0).abs() < 1e-9);
     // Bad input: error, state held.
     assert_eq!(f.update(0.0, &step), Err(FsmError::InvalidTimeStep));
-    assert!(f.update(dt, &Command { vx: f64::NAN, ..step }).is_err());
-    assert_eq!(f.output(), prev);
+    // A bad command is refused, the filter holds its course toward the last accepted one.
+    let out = f.update(dt, &Command { vx: f64::NAN, ..step }).unwrap();
+    assert_eq!(f.rejection(), Some(fsm::CommandRejection::NonFinite { axis: "vx" }));
+    assert!((out.vx - prev.vx).abs() < 1e-9 && f.target() == step);
     f.reset(&Command::default()).unwrap();
     assert_eq!(f.output(), Command::default());
 }
 
 #[test]
+fn out_of_range_commands_are_refused_and_the_ramp_goes_on_toward_the_last_accepted_one() {
+    let mut f = CommandFilter::new(CommandFilterSettings { lowpass_tau: 0.0, ..Default::default() }).unwrap();
+    let good = Command { vx: 1.0, vy: 0.0, yaw_rate: 0.0 };
+    for _ in 0..100 {
+        f.update(1e-3, &good).unwrap();
+    }
+    assert_eq!(f.rejection(), None);
+    let v100 = f.output().vx;
+    assert!((v100 - 0.05).abs() < 1e-9, "{v100}");
+    // 50 m/s, an infinite yaw rate, a lateral beyond range: each refused, the ramp continues at 0.5 m/s².
+    for (k, bad) in [Command { vx: 50.0, ..good }, Command { yaw_rate: f64::INFINITY, ..good }, Command { vy: 0.9, ..good }].iter().enumerate() {
+        let out = f.update(1e-3, bad).unwrap();
+        assert!(f.rejection().is_some(), "{bad:?}");
+        assert!((out.vx - (v100 + 0.0005 * (k as f64 + 1.0))).abs() < 1e-9, "{out:?}");
+        assert_eq!(f.target(), good);
+    }
+    assert!(matches!(f.rejection(), Some(fsm::CommandRejection::OutOfRange { axis: "vy", .. })));
+    assert!(f.rejection().unwrap().to_string().contains("vy = 0.9"));
+    // The next good command is accepted again.
+    f.update(1e-3, &Command { vx: 2.0, ..good }).unwrap();
+    assert_eq!(f.rejection(), None);
+    assert_eq!(f.target().vx, 2.0);
+    // Ranges must contain 0 and be intervals.
+    assert!(CommandFilter::new(CommandFilterSettings { vx_range: [0.5, 3.0], ..Default::default() }).is_err());
+    assert!(CommandFilter::new(CommandFilterSettings { vy_range: [0.5, -0.5], ..Default::default() }).is_err());
+    assert!(f.reset(&Command { vx: 50.0, ..good }).is_err());
+}
+
+#[test]
 fn lateral_rate_limit_is_separate_when_set() {
-    let s = fsm::CommandFilterSettings { max_linear_accel: 0.5, max_lateral_accel: Some(0.2), lowpass_tau: 0.0, ..Default::default() };
+    let s = fsm::CommandFilterSettings {
+        max_linear_accel: 0.5,
+        max_lateral_accel: Some(0.2),
+        lowpass_tau: 0.0,
+        vy_range: [-1.0, 1.0],
+        ..Default::default()
+    };
     let mut f = fsm::CommandFilter::new(s).unwrap();
     let mut out = fsm::Command::default();
     for _ in 0..1000 {

@@ -2,7 +2,7 @@
 
 use serde::Deserialize;
 
-use crate::error::{FsmError, non_negative, positive};
+use crate::error::{FsmError, interval, non_negative, positive};
 
 /// A velocity command in the pelvis yaw frame.
 #[derive(Clone, Copy, Debug, PartialEq, Default, Deserialize)]
@@ -16,9 +16,34 @@ pub struct Command {
     pub yaw_rate: f64,
 }
 
-impl Command {
-    fn is_finite(&self) -> bool {
-        self.vx.is_finite() && self.vy.is_finite() && self.yaw_rate.is_finite()
+/// Why [`CommandFilter::update`] refused a raw command (it then keeps ramping toward the last
+/// accepted one). `axis` is `"vx"`, `"vy"` or `"yaw_rate"`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CommandRejection {
+    /// The axis is NaN or ±inf.
+    NonFinite {
+        /// The offending axis.
+        axis: &'static str,
+    },
+    /// The axis is outside its supported range ([`CommandFilterSettings`]'s `*_range`).
+    OutOfRange {
+        /// The offending axis.
+        axis: &'static str,
+        /// The rejected value (m/s or rad/s).
+        value: f64,
+        /// The supported range.
+        range: [f64; 2],
+    },
+}
+
+impl std::fmt::Display for CommandRejection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CommandRejection::NonFinite { axis } => write!(f, "command {axis} is not finite"),
+            CommandRejection::OutOfRange { axis, value, range } => {
+                write!(f, "command {axis} = {value} is outside the supported range [{}, {}]", range[0], range[1])
+            }
+        }
     }
 }
 
@@ -38,16 +63,32 @@ pub struct CommandFilterSettings {
     pub lowpass_tau: f64,
     /// Low-pass time constant of the yaw rate (s). Default 0 (unfiltered, as the authors).
     pub yaw_lowpass_tau: f64,
+    /// Supported sagittal speed commands [min, max] (m/s); others are rejected. Default
+    /// [−1.0, 3.5]: the range the gait is tested over (docs/experiments.md, speed table).
+    pub vx_range: [f64; 2],
+    /// Supported lateral speed commands (m/s). Default [−0.5, 0.5].
+    pub vy_range: [f64; 2],
+    /// Supported yaw-rate commands (rad/s). Default [−1.0, 1.0].
+    pub yaw_rate_range: [f64; 2],
 }
 
 impl Default for CommandFilterSettings {
     fn default() -> Self {
-        Self { max_linear_accel: 0.5, max_lateral_accel: None, max_yaw_accel: 1.0, lowpass_tau: 0.099, yaw_lowpass_tau: 0.0 }
+        Self {
+            max_linear_accel: 0.5,
+            max_lateral_accel: None,
+            max_yaw_accel: 1.0,
+            lowpass_tau: 0.099,
+            yaw_lowpass_tau: 0.0,
+            vx_range: [-1.0, 3.5],
+            vy_range: [-0.5, 0.5],
+            yaw_rate_range: [-1.0, 1.0],
+        }
     }
 }
 
 impl CommandFilterSettings {
-    /// Check: accelerations > 0, time constants ≥ 0, all finite.
+    /// Check: accelerations > 0, time constants ≥ 0, ranges finite intervals containing 0.
     ///
     /// # Errors
     /// [`FsmError::InvalidSetting`] naming the first bad field.
@@ -58,7 +99,28 @@ impl CommandFilterSettings {
         }
         positive(self.max_yaw_accel, "command.max_yaw_accel")?;
         non_negative(self.lowpass_tau, "command.lowpass_tau")?;
-        non_negative(self.yaw_lowpass_tau, "command.yaw_lowpass_tau")
+        non_negative(self.yaw_lowpass_tau, "command.yaw_lowpass_tau")?;
+        for (r, field) in [(self.vx_range, "command.vx_range"), (self.vy_range, "command.vy_range"), (self.yaw_rate_range, "command.yaw_rate_range")] {
+            interval(r, field)?;
+            if !(r[0] <= 0.0 && 0.0 <= r[1]) {
+                return Err(FsmError::InvalidSetting { field, reason: "must contain 0 (the command at start-up)" });
+            }
+        }
+        Ok(())
+    }
+
+    /// `None` if `command` is finite and within the supported ranges, else the first reason.
+    #[must_use]
+    pub fn check(&self, command: &Command) -> Option<CommandRejection> {
+        for (axis, value, range) in [("vx", command.vx, self.vx_range), ("vy", command.vy, self.vy_range), ("yaw_rate", command.yaw_rate, self.yaw_rate_range)] {
+            if !value.is_finite() {
+                return Some(CommandRejection::NonFinite { axis });
+            }
+            if value < range[0] || value > range[1] {
+                return Some(CommandRejection::OutOfRange { axis, value, range });
+            }
+        }
+        None
     }
 }
 
@@ -69,6 +131,7 @@ pub struct CommandFilter {
     limited: Command,
     output: Command,
     raw: Command,
+    rejected: Option<CommandRejection>,
 }
 
 fn step_toward(from: f64, to: f64, max_step: f64) -> f64 {
@@ -86,17 +149,19 @@ impl CommandFilter {
     /// [`FsmError::InvalidSetting`] if `settings.validate()` fails.
     pub fn new(settings: CommandFilterSettings) -> Result<Self, FsmError> {
         settings.validate()?;
-        Ok(Self { settings, limited: Command::default(), output: Command::default(), raw: Command::default() })
+        Ok(Self { settings, limited: Command::default(), output: Command::default(), raw: Command::default(), rejected: None })
     }
 
     /// Set the filter state to `command` (no ramp).
     ///
     /// # Errors
-    /// [`FsmError::NonFiniteInput`]; the filter is unchanged.
+    /// [`FsmError::NonFiniteInput`] if it is not finite or outside the supported ranges; the
+    /// filter is unchanged.
     pub fn reset(&mut self, command: &Command) -> Result<(), FsmError> {
-        if !command.is_finite() {
+        if self.settings.check(command).is_some() {
             return Err(FsmError::NonFiniteInput("command"));
         }
+        self.rejected = None;
         self.limited = *command;
         self.output = *command;
         self.raw = *command;
@@ -110,26 +175,41 @@ impl CommandFilter {
         [self.limited.vx != self.raw.vx, self.limited.vy != self.raw.vy]
     }
 
+    /// Why the raw command of the last [`CommandFilter::update`] was refused (`None`: accepted).
+    #[must_use]
+    pub fn rejection(&self) -> Option<CommandRejection> {
+        self.rejected
+    }
+
+    /// The raw command the filter is ramping toward: the last accepted one.
+    #[must_use]
+    pub fn target(&self) -> Command {
+        self.raw
+    }
+
     /// The last filtered command.
     #[must_use]
     pub fn output(&self) -> Command {
         self.output
     }
 
-    /// Advance by `dt` (s) toward the raw `command`; returns the filtered command.
+    /// Advance by `dt` (s) toward the raw `command`; returns the filtered command. A command that
+    /// is not finite or outside the supported ranges is operator input gone wrong, not state: it
+    /// is refused ([`CommandFilter::rejection`] says why) and the filter keeps ramping toward the
+    /// last accepted command, so the gait goes on.
     ///
     /// # Errors
-    /// [`FsmError::InvalidTimeStep`] or [`FsmError::NonFiniteInput`]; the filter is unchanged
-    /// (hold [`CommandFilter::output`]).
+    /// [`FsmError::InvalidTimeStep`]; the filter is unchanged (hold [`CommandFilter::output`]).
     pub fn update(&mut self, dt: f64, command: &Command) -> Result<Command, FsmError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(FsmError::InvalidTimeStep);
         }
-        if !command.is_finite() {
-            return Err(FsmError::NonFiniteInput("command"));
-        }
+        self.rejected = self.settings.check(command);
         let s = &self.settings;
-        self.raw = *command;
+        if self.rejected.is_none() {
+            self.raw = *command;
+        }
+        let command = &self.raw;
         let lin = s.max_linear_accel * dt;
         self.limited = Command {
             vx: step_toward(self.limited.vx, command.vx, lin),

@@ -9,7 +9,7 @@ mod slip;
 mod swing;
 mod toe;
 
-pub use command::{Command, CommandFilter, CommandFilterSettings};
+pub use command::{Command, CommandFilter, CommandFilterSettings, CommandRejection};
 pub use heading::{HeadingReference, HeadingSettings, HeadingTarget, yaw_of};
 pub use raibert::{RaibertSettings, clamp_footstep, raibert_footstep};
 pub use slip::{SlipSettings, SlipTargetKind, slip_length_target, slip_pelvis_target};
