@@ -120,3 +120,37 @@ def test_feet_found_by_body_not_by_geom_name(tmp_path):
     hook = T.Footholds(m, np.random.default_rng(0), 0.02)
     z = min(T.lowest_point(m, d, g) for g in hook.feet[0])
     assert abs(z) < 0.01  # standing: the sole is at the floor
+
+
+def test_every_source_on_menageries_cassie():
+    """Another lab's model (connect-equality rods, a ball-jointed achilles rod, unnamed foot geoms,
+    a 'home' keyframe): every source applies, and the start height keeps feet and rods."""
+    from pathlib import Path
+
+    from cassie_control.run import _joint_map
+    root = Path(__file__).resolve().parents[2]
+    xml = root.parent / "shared" / "reference" / "menagerie_cassie.xml"
+    if not xml.exists():
+        pytest.skip(f"{xml} not present")
+    names = _joint_map(root / "config" / "joint_maps" / "menagerie_cassie.toml")
+    m0 = mujoco.MjModel.from_xml_path(str(xml))
+    b = S.build(S.parse("terrain=0.02+payload=5+mass=0.2+stiffness=0.2+contact=0.004+height=0.05"), 3, 1.0,
+                path=xml, joint_map=names)
+    m = b.model
+    assert len(b.draws["stiffness_scales"]) == 4 and b.draws["payload_kg"] == 5.0
+    ref = T.build_model(True, xml, names)  # with the two foothold bodies
+    assert m.body_mass.sum() == pytest.approx((ref.body_mass[1:] * b.draws["mass_scales"]).sum() + 5.0)
+    feet = T.foot_geoms(m, names)
+    gs = feet[0] + feet[1]
+    np.testing.assert_allclose(m.geom_solref[gs], np.tile([0.004, 1.0], (len(gs), 1)))
+    d0, d1 = mujoco.MjData(m0), mujoco.MjData(m)
+    d0.qpos[:], d1.qpos[:] = m0.key_qpos[0], m.key_qpos[0]
+    mujoco.mj_forward(m0, d0)
+    mujoco.mj_forward(m, d1)
+    assert d1.qpos[2] - d0.qpos[2] == pytest.approx(b.draws["start_dz"], abs=1e-6)
+    for j in ("left-foot", "right-foot"):
+        body = m0.jnt_bodyid[mujoco.mj_name2id(m0, mujoco.mjtObj.mjOBJ_JOINT, j)]
+        np.testing.assert_allclose(d1.xpos[body], d0.xpos[body], atol=1e-4)
+    eq0 = d0.efc_pos[d0.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY]
+    eq1 = d1.efc_pos[d1.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY]
+    assert len(eq1) == len(eq0) == 12 and np.max(np.abs(eq1 - eq0)) < 1e-4  # 4 connect rods, kept closed

@@ -170,3 +170,16 @@ def test_settings_option_is_the_base_of_every_condition():
     finally:
         trials._set_base_settings(None)
     assert "stance_duration = 0.27" not in trials.settings_for("off")
+
+
+def test_contact_source_overrides_the_realism_contact():
+    """simulate writes Realism.contact_timeconst into every contact geom: the contact source must
+    reach the simulation through it (else both trials would run the realism's 5 ms contact)."""
+    runs = {}
+    for tau in (0.002, 0.02):
+        runs[tau] = trials.run_trial(trials.make_spec(0.0, "off", f"contact={tau:g}", 0, 0.8, "true", realism="hardware"))
+    assert runs[0.002]["contact_tau"] == 0.002
+    strip = lambda r: {k: v for k, v in r.items() if k not in ("sources", "contact_tau", "settings_sha")}  # noqa: E731
+    assert strip(runs[0.002]) != strip(runs[0.02])
+    from cassie_control import realism
+    assert realism.Realism.hardware().contact_timeconst not in (0.002, 0.02)

@@ -52,8 +52,6 @@ SOURCES: dict[str, tuple[int, str]] = {
 }
 #: Spring joints (the controller's names) whose stiffness ``stiffness`` scales.
 SPRINGS = [f"{j}_{s}" for s in ("left", "right") for j in ("knee_joint", "ankle_spring_joint")]
-#: Joints re-solved by the ``height`` source, per leg.
-HEIGHT_JOINTS = ("hip_pitch", "knee", "ankle_joint", "toe")
 
 
 def parse(text: str) -> list[tuple[str, float]]:
@@ -134,11 +132,9 @@ def _free_body(m: mujoco.MjModel) -> int:
 
 
 def _joint(m: mujoco.MjModel, name: str, joint_map: dict | None) -> int:
-    n = (joint_map or {}).get(name, name)
-    jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)
-    if jid < 0:
-        raise KeyError(f"joint {n!r} (controller joint {name!r}) not in the model")
-    return jid
+    """Id of the controller joint ``name`` in the model (``modelmap`` names; ModelMapError if absent)."""
+    from .modelmap import JOINTS, JointMap
+    return int(JointMap(m, joint_map).ids[JOINTS.index(name)])
 
 
 def apply_payload(m: mujoco.MjModel, kg: float) -> dict:
@@ -170,66 +166,86 @@ def apply_contact(m: mujoco.MjModel, tau: float, joint_map: dict | None = None) 
     if tau < 2 * m.opt.timestep and not (m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_REFSAFE):
         raise ValueError(f"contact time constant {tau} s is below 2 × timestep = {2 * m.opt.timestep} s "
                          "(MuJoCo would clamp it)")
-    gs = [g for feet in T.foot_geoms(m, joint_map) for g in feet] + T.ground_geoms(m)
+    gs = [g for feet in T.foot_geoms(m, joint_map) for g in feet] + T.ground_geoms(m, joint_map)
     for g in gs:
         m.geom_solref[g] = (tau, 1.0)
     return {"contact_tau": float(tau)}
 
 
-def _height_residual(m, d, legs, feet_target, ten_target):
+#: Controller joints the ``height`` source leaves as they are (the rest of each leg is re-solved).
+HEIGHT_FIXED = [f"{j}_{s}" for s in ("left", "right") for j in ("hip_roll", "hip_yaw", "knee_joint", "ankle_spring_joint")]
+
+
+def _height_residual(m, d, feet, target, eq_rows, eq_target):
     mujoco.mj_fwdPosition(m, d)
     r = []
-    for body, (p0, R0) in zip(legs, feet_target):
+    for body, (p0, q0) in zip(feet, target):
         r.extend(d.xpos[body] - p0)
-        dq = np.zeros(3)
-        q_now, q0 = np.zeros(4), np.zeros(4)
+        q_now, dq = np.zeros(4), np.zeros(3)
         mujoco.mju_mat2Quat(q_now, d.xmat[body])
-        mujoco.mju_mat2Quat(q0, R0.ravel())
         mujoco.mju_subQuat(dq, q_now, q0)
         r.extend(0.1 * dq)  # 0.1 m per rad: comparable with the position residual
-    r.extend(d.ten_length[ten_target[0]] - ten_target[1])
+    r.extend(d.efc_pos[eq_rows] - eq_target)
     return np.array(r)
 
 
-def apply_height(m: mujoco.MjModel, gen: np.random.Generator, mag: float, joint_map: dict | None = None,
-                 keyframe: str = "stand") -> dict:
-    """Start pelvis height + δz, δz ~ U(−mag, mag): the ``keyframe``'s pelvis moved up by δz and the
-    legs re-solved so each foot body keeps its keyframe pose and every rod (tendon equality) its
-    keyframe length. Raises if no such keyframe or the solve leaves > 1 mm of residual."""
+def apply_height(m: mujoco.MjModel, gen: np.random.Generator, mag: float, joint_map: dict | None = None) -> dict:
+    """Start pelvis height + δz, δz ~ U(−mag, mag): the start keyframe's (``stand``, else the
+    model's first) pelvis moved up by δz and the legs re-solved (Gauss–Newton on every dof except
+    the pelvis, hip roll and yaw and the two springs: hip pitch, knee, tarsus, toe and any rod or
+    crank joint the model has) so each foot body keeps its keyframe pose and every equality
+    constraint (the rods: tendon or connect) its keyframe residual. The keyframe is edited in the
+    compiled model. Raises if the model has no keyframe or the solve leaves > 1 mm of residual."""
+    from .modelmap import JOINTS, JointMap, keyframe_id
+
     dz = float(gen.uniform(-mag, mag))
-    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, keyframe)
+    key = keyframe_id(m, None)
     if key < 0:
-        raise KeyError(f"the height source needs the model's {keyframe!r} keyframe")
+        raise KeyError("the height source needs a start keyframe in the model (stand, or any)")
+    jm = JointMap(m, joint_map)
     d = mujoco.MjData(m)
     d.qpos[:] = m.key_qpos[key]
     mujoco.mj_fwdPosition(m, d)
-    feet = [int(m.jnt_bodyid[_joint(m, j, joint_map)]) for j in T.FOOT_JOINTS]
-    target = [(d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy()) for b in feet]
-    tens = [int(m.eq_obj1id[i]) for i in range(m.neq) if m.eq_type[i] == mujoco.mjtEq.mjEQ_TENDON]
-    ten_target = (tens, d.ten_length[tens].copy())
-    adr = [int(m.jnt_qposadr[_joint(m, f"{j}_{s}", joint_map)]) for s in ("left", "right") for j in HEIGHT_JOINTS]
-    base = int(m.jnt_qposadr[[j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE][0]])
-    d.qpos[base + 2] += dz
-    x = d.qpos[adr].copy()
+    feet = [int(m.jnt_bodyid[jm.ids[JOINTS.index(j)]]) for j in T.FOOT_JOINTS]
+    target = []
+    for b in feet:
+        q0 = np.zeros(4)
+        mujoco.mju_mat2Quat(q0, d.xmat[b])
+        target.append((d.xpos[b].copy(), q0))
+    eq_rows = np.flatnonzero(d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+    eq_target = d.efc_pos[eq_rows].copy()
+    fixed = {int(m.jnt_dofadr[jm.ids[JOINTS.index(j)]]) for j in HEIGHT_FIXED}
+    fixed |= set(range(int(jm.base_v), int(jm.base_v) + 6))
+    free_dofs = [i for i in range(m.nv) if i not in fixed]
+    q_start = d.qpos.copy()
+    q_start[jm.base_q + 2] += dz
+    x = np.zeros(len(free_dofs))
+
+    def at(xv):
+        dq = np.zeros(m.nv)
+        dq[free_dofs] = xv
+        q = q_start.copy()
+        mujoco.mj_integratePos(m, q, dq, 1.0)
+        d.qpos[:] = q
+        return _height_residual(m, d, feet, target, eq_rows, eq_target)
+
     for _ in range(30):
-        d.qpos[adr] = x
-        r = _height_residual(m, d, feet, target, ten_target)
+        r = at(x)
         if np.max(np.abs(r)) < 1e-9:
             break
-        J = np.zeros((len(r), len(adr)))
+        J = np.zeros((len(r), len(x)))
         h = 1e-6
-        for i in range(len(adr)):
-            d.qpos[adr] = x
-            d.qpos[adr[i]] += h
-            J[:, i] = (_height_residual(m, d, feet, target, ten_target) - r) / h
+        for i in range(len(x)):
+            xi = x.copy()
+            xi[i] += h
+            J[:, i] = (at(xi) - r) / h
         x = x - np.linalg.lstsq(J, r, rcond=None)[0]
-    d.qpos[adr] = x
-    r = _height_residual(m, d, feet, target, ten_target)
+    r = at(x)
     if np.max(np.abs(r)) > 1e-3:
         raise ValueError(f"start height {dz:+.3f} m: the legs cannot keep the feet and rods "
                          f"(residual {np.max(np.abs(r)):.2g})")
     m.key_qpos[key] = d.qpos
-    return {"start_dz": round(dz, 6), "start_height": float(d.qpos[base + 2])}
+    return {"start_dz": round(dz, 6), "start_height": float(d.qpos[jm.base_q + 2])}
 
 
 def build(sources: Sequence[Sequence], seed: int, duration: float, path=None, joint_map: dict | None = None) -> Built:
@@ -261,7 +277,7 @@ def build(sources: Sequence[Sequence], seed: int, duration: float, path=None, jo
         elif name == "height":
             draws.update(apply_height(m, gen, mag, joint_map))
         elif name == "terrain":
-            hooks.append(T.Footholds(m, gen, mag))
+            hooks.append(T.Footholds(m, gen, mag, joint_map=joint_map))
         elif name == "push":
             hooks.append(T.Pushes(m, gen, mag))
         elif name == "timing":

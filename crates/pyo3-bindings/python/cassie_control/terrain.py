@@ -3,12 +3,13 @@ sources are in ``sources.py``, which composes all of them).
 
 Every source is seeded (a ``numpy.random.Generator``) so a trial is reproducible from its seed.
 
-- ``build_spec(terrain=True, path=None)``: the MJCF (default the shipped one) as a
-  ``mujoco.MjSpec``, edited at load time (the file is not touched). With terrain, each foot stands
-  on its own foothold: a plane on a mocap body (geoms ``terrain_left`` / ``terrain_right``, which
-  the contact sensor and fall detector count as floor), and only that foot collides with it; the
-  other bodies still collide with the flat floor (the world body's planes). Feet are found by
-  body (``foot_geoms``), not by geom name, so any Cassie MJCF the harness accepts works.
+- ``build_model(terrain=True, path=None, joint_map=None)``: the MJCF (default the shipped one)
+  edited at load time with ``mujoco.MjSpec`` (the file is not touched). With terrain, each foot
+  stands on its own foothold: a plane on a mocap body (geoms ``terrain_left`` / ``terrain_right``,
+  which the contact sensor and fall detector count as floor), and only that foot collides with it;
+  the other bodies still collide with the flat floor (the world body's geoms). Feet and floor are
+  found as the harness finds them (``modelmap.foot_geoms`` / ``floor_geoms``: by body, not by geom
+  name), so any Cassie MJCF the harness accepts works, with its ``--joint-map``.
 - ``Footholds``: a ``perturb`` hook that redraws a foot's foothold height, uniform in
   ±magnitude, once per swing (when the foot is clear above every possible height).
 - ``Pushes``: force pulses on the pelvis (``d.xfrc_applied``), random direction in the plane.
@@ -30,69 +31,21 @@ from . import model_path
 
 #: Contact bits of the footholds: each foothold touches its own foot only.
 _LEFT_BIT, _RIGHT_BIT = 4, 8
-#: The joint whose child body is each foot (the controller's names; ``sim.JOINTS``).
+#: The controller joints whose bodies are the feet (``modelmap.JOINTS``).
 FOOT_JOINTS = ("toe_left", "toe_right")
 
 
-def _spec_foot_bodies(spec: mujoco.MjSpec, joint_map: dict[str, str] | None = None) -> list:
-    names = [(joint_map or {}).get(j, j) for j in FOOT_JOINTS]
-    out = []
-    for n in names:
-        body = next((b for b in spec.bodies if any(j.name == n for j in b.joints)), None)
-        if body is None:
-            raise KeyError(f"no body has the joint {n!r} (the foot of the model)")
-        out.append(body)
-    return out
+def foot_geoms(m: mujoco.MjModel, joint_map: dict | None = None) -> list[list[int]]:
+    """Per foot (left, right), the contact-capable geoms of the foot body (``modelmap.foot_geoms``:
+    the toe joint's body unless ``joint_map`` maps it otherwise)."""
+    from .modelmap import foot_geoms as _feet
+    return _feet(m, joint_map)
 
 
-def _subtree_geoms(body) -> list:
-    gs = list(body.geoms)
-    for child in body.bodies:
-        gs += _subtree_geoms(child)
-    return gs
-
-
-def spec_foot_geoms(spec: mujoco.MjSpec, joint_map: dict[str, str] | None = None) -> list[list]:
-    """Per foot (left, right), the colliding geoms (contype or conaffinity ≠ 0) of the body that
-    the toe joint moves and of its descendants."""
-    out = []
-    for body in _spec_foot_bodies(spec, joint_map):
-        gs = [g for g in _subtree_geoms(body) if g.contype or g.conaffinity]
-        if not gs:
-            raise KeyError(f"the foot body {body.name!r} has no colliding geom")
-        out.append(gs)
-    return out
-
-
-def foot_geoms(m: mujoco.MjModel, joint_map: dict[str, str] | None = None) -> list[list[int]]:
-    """Per foot (left, right), the ids of the colliding geoms of the toe joint's body and of its
-    descendants (a compiled model)."""
-    out = []
-    for j in FOOT_JOINTS:
-        name = (joint_map or {}).get(j, j)
-        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
-        if jid < 0:
-            raise KeyError(f"joint {name!r} (the foot of the model) not in the model")
-        root = int(m.jnt_bodyid[jid])
-        bodies = {root}
-        for b in range(root + 1, m.nbody):  # bodies are numbered depth first: descendants follow
-            if int(m.body_parentid[b]) in bodies:
-                bodies.add(b)
-        gs = [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in bodies and (m.geom_contype[g] or m.geom_conaffinity[g])]
-        if not gs:
-            raise KeyError(f"the foot body of joint {name!r} has no colliding geom")
-        out.append(gs)
-    return out
-
-
-def ground_geoms(m: mujoco.MjModel) -> list[int]:
-    """The world body's planes and every geom named ``terrain*`` (the mocap footholds)."""
-    out = []
-    for g in range(m.ngeom):
-        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
-        if name.startswith("terrain") or (m.geom_bodyid[g] == 0 and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE):
-            out.append(g)
-    return out
+def ground_geoms(m: mujoco.MjModel, joint_map: dict | None = None) -> list[int]:
+    """The floor (``modelmap.floor_geoms``: the world body's geoms and every ``terrain*`` geom)."""
+    from .modelmap import floor_geoms
+    return sorted(floor_geoms(m, joint_map))
 
 
 def lowest_point(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
@@ -111,41 +64,47 @@ def lowest_point(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
     return z - float(m.geom_rbound[g])
 
 
-def build_spec(terrain: bool = True, path: str | Path | None = None, joint_map: dict[str, str] | None = None) -> mujoco.MjSpec:
-    """The MJCF at ``path`` (default the shipped model) as an ``MjSpec``, with per-foot mocap
-    footholds if ``terrain`` (module docstring)."""
+def build_spec(terrain: bool = True, path: str | Path | None = None) -> mujoco.MjSpec:
+    """The MJCF at ``path`` (default the shipped model) as an ``MjSpec``, with the two mocap
+    foothold bodies if ``terrain`` (their collision bits are set by ``build_model``)."""
     spec = mujoco.MjSpec.from_file(str(path or model_path("mjcf")))
     if terrain:
         floors = [g for g in spec.worldbody.geoms if g.type == mujoco.mjtGeom.mjGEOM_PLANE]
-        if not floors:
-            raise KeyError("the model has no floor plane on its world body")
-        for g in floors:
-            g.contype = int(g.contype) & ~(_LEFT_BIT | _RIGHT_BIT)
-            g.conaffinity = int(g.conaffinity) & ~(_LEFT_BIT | _RIGHT_BIT)
-        friction = list(floors[0].friction)
-        for side, bit, feet in zip(("left", "right"), (_LEFT_BIT, _RIGHT_BIT), spec_foot_geoms(spec, joint_map)):
-            for g in feet:
-                g.contype, g.conaffinity = 0, bit
+        ref = floors[0] if floors else None
+        for side, bit in (("left", _LEFT_BIT), ("right", _RIGHT_BIT)):
             body = spec.worldbody.add_body(name=f"terrain_{side}_body", mocap=True, pos=[0, 0, 0])
-            body.add_geom(name=f"terrain_{side}", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
-                          contype=bit, conaffinity=0, condim=3, friction=friction,
-                          solref=list(floors[0].solref), solimp=list(floors[0].solimp),
-                          rgba=[0.5, 0.6, 0.5, 0.3] if side == "left" else [0.6, 0.5, 0.5, 0.3])
+            g = body.add_geom(name=f"terrain_{side}", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
+                              contype=bit, conaffinity=0, condim=3,
+                              rgba=[0.5, 0.6, 0.5, 0.3] if side == "left" else [0.6, 0.5, 0.5, 0.3])
+            if ref is not None:  # the floor's own contact parameters
+                g.friction, g.solref, g.solimp = list(ref.friction), list(ref.solref), list(ref.solimp)
     return spec
 
 
-def build_model(terrain: bool = True, path: str | Path | None = None, joint_map: dict[str, str] | None = None) -> mujoco.MjModel:
-    """``build_spec(...).compile()``."""
-    return build_spec(terrain, path, joint_map).compile()
+def build_model(terrain: bool = True, path: str | Path | None = None, joint_map: dict | None = None) -> mujoco.MjModel:
+    """The compiled model; with ``terrain``, each foot (found by ``foot_geoms``) collides only
+    with its own foothold, and the floor (the world body's other geoms) no longer with the feet."""
+    m = build_spec(terrain, path).compile()
+    if terrain:
+        feet = foot_geoms(m, joint_map)
+        holds = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"terrain_{s}") for s in ("left", "right")}
+        for g in ground_geoms(m, joint_map):
+            if g not in holds:
+                m.geom_contype[g] &= ~(_LEFT_BIT | _RIGHT_BIT)
+                m.geom_conaffinity[g] &= ~(_LEFT_BIT | _RIGHT_BIT)
+        for gs, bit in zip(feet, (_LEFT_BIT, _RIGHT_BIT)):
+            for g in gs:
+                m.geom_contype[g], m.geom_conaffinity[g] = 0, bit
+    return m
 
 
 class Footholds:
     """Redraws each foot's foothold height (uniform in ±magnitude, m) once per swing after ``start`` s."""
 
     def __init__(self, m: mujoco.MjModel, rng: np.random.Generator, magnitude: float, start: float = 1.0,
-                 clearance: float = 0.02):
+                 clearance: float = 0.02, joint_map: dict | None = None):
         self.rng, self.magnitude, self.start, self.clearance = rng, magnitude, start, clearance
-        self.feet = foot_geoms(m)
+        self.feet = foot_geoms(m, joint_map)
         self.mocap = [m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"terrain_{s}_body")]
                       for s in ("left", "right")]
         self.down = [True, True]  # the foot has been near its foothold since the last redraw

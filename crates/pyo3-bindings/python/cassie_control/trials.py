@@ -6,8 +6,9 @@ source's randomness depends on (seed, source, magnitude) only (``sources.py``), 
 sensor noise on the seed, so the conditions of one seed see the same terrain, pushes, jitter,
 model error and noise and are compared pairwise (exact two-sided sign test on the discordant
 pairs, ``trials_report.py``). One JSON line per trial streams to ``--out`` as it finishes; the
-tables are printed and written to a section of ``docs/experiments.md`` (``--section``); plots go
-to ``--plots``.
+tables are printed and written to a section of ``docs/experiments.md`` (``--section``; default
+``trials-hardware``, ``trials`` for ``--realism ideal`` alone, ``gain-margin`` with
+``--gain-margin``); plots go to ``--plots``.
 
 Cells (campaign mode):
 - ``--terrain M`` and ``--timing M`` at every ``--speeds`` with ``--conditions``;
@@ -37,6 +38,8 @@ Other options:
 - ``--backend process|ray`` and ``--address``: where the trials run (``backends.py``); Ray is
   optional (``pip install ray==2.60.0``), local by default with ``--workers`` CPUs.
 - ``--resume``: keep the trials already in ``--out`` (same spec and settings) and run only the rest.
+- ``--model PATH`` and ``--joint-map PATH``: another Cassie MJCF and its name map (as for ``run``);
+  every source finds its parts as the harness does (``modelmap``).
 - ``--from-jsonl FILE``: re-render the tables, doc and plots from a trials file (the Fig. 4 trace
   runs are re-run).
 
@@ -98,7 +101,8 @@ GAIN_OBJECTIVES: dict[str, list[float]] = {
 }
 STATES = ("true", "est")
 #: Fields of a trial spec; with the settings digest they are the trial's key (resume).
-SPEC_KEYS = ("speed", "condition", "sources", "seed", "duration", "state", "kd_scale", "realism", "settings_sha")
+SPEC_KEYS = ("speed", "condition", "sources", "seed", "duration", "state", "kd_scale", "realism", "settings_sha", "model",
+             "joint_map")
 
 
 def set_toml(text: str, table: str, key: str, value: str) -> str:
@@ -199,9 +203,13 @@ def trial_key(spec: dict) -> str:
 
 
 def make_spec(speed, condition, sources, seed, duration, state="est", kd_scale=1.0, realism="hardware",
-              base: str | None = None) -> dict:
+              base: str | None = None, model: str = "", joint_map: str = "") -> dict:
+    """A trial spec; ``model``/``joint_map``: paths of another Cassie MJCF and its name map ("":
+    the shipped model)."""
     spec = {"speed": float(speed), "condition": condition, "sources": S.label(S.parse(sources) if isinstance(sources, str) else sources),
             "seed": int(seed), "duration": float(duration), "state": state, "kd_scale": float(kd_scale), "realism": realism}
+    if model or joint_map:
+        spec["model"], spec["joint_map"] = str(model), str(joint_map)
     spec["settings_sha"] = settings_sha(settings_for(condition, base, kd_scale))
     return spec
 
@@ -216,7 +224,11 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
 
     seed, dur = int(spec["seed"]), float(spec["duration"])
     srcs = S.parse(spec["sources"])
-    built = S.build(srcs, seed, dur)
+    names = None
+    if spec.get("joint_map"):
+        from .run import _joint_map
+        names = _joint_map(Path(spec["joint_map"]))
+    built = S.build(srcs, seed, dur, path=spec.get("model") or None, joint_map=names)
     m = built.model
     realism = parse_realism(spec.get("realism", ""))
     if "contact" in dict(srcs) and realism is not None:
@@ -229,7 +241,7 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
         observer = EstimatorObserver(noise=True, seed=int(np.random.default_rng([seed, 1000]).integers(2 ** 31)))
     elif spec.get("state", "true") != "true":
         raise ValueError(f"unknown state {spec['state']!r} (one of {', '.join(STATES)})")
-    sensor = sim.ContactSensor(m)
+    sensor = sim.ContactSensor(m, names)
     n = int(round(dur / 1e-3))
     t_arr, mode, alpha = np.zeros(n), np.full(n, -1), np.zeros(n)
     contact = np.zeros((n, 2), dtype=bool)
@@ -239,7 +251,7 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
     st: dict = {"k": 0}
 
     def setup(ctrl):
-        act = np.asarray(sim.actuator_map(m, ctrl.motor_names))
+        act = np.asarray(sim.actuator_map(m, ctrl.motor_names, names))
         st["act"], st["names"] = act, list(ctrl.motor_names)
         st["gear"] = m.actuator_gear[act, 0].astype(float)
         st["dof"] = np.array([m.jnt_dofadr[m.actuator_trnid[a, 0]] for a in act])
@@ -277,7 +289,8 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
 
     kwargs = {} if realism is None else {"realism": realism}
     res = sim.simulate(duration=dur, speed=float(spec["speed"]), settings=text, model=m, perturb=built.perturb,
-                       controller_time_offset=built.clock_offset, on_tick=on_tick, observer=observer, **kwargs)
+                       controller_time_offset=built.clock_offset, on_tick=on_tick, observer=observer, joint_map=names,
+                       **kwargs)
     k = st["k"]
     t_arr, mode, contact, alpha = t_arr[:k], mode[:k], contact[:k], alpha[:k]
     fb = {key: x[:k] for key, x in fb.items()}
@@ -316,7 +329,8 @@ def cells(args) -> list[dict]:
                 for f in factors:
                     for c in conds:
                         for s in range(args.seed0, args.seed0 + args.n):
-                            specs.append(make_spec(speed, c, sources, s, args.duration, state, f, realism, base))
+                            specs.append(make_spec(speed, c, sources, s, args.duration, state, f, realism, base,
+                                                   str(args.model or ""), str(args.joint_map or "")))
 
     if args.gain_margin:
         for v in args.speeds:
@@ -409,6 +423,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gain-factors", type=_floats, default=[1.0, 1.5, 2.0, 3.0, 4.0])
     p.add_argument("--settings", type=Path, default=None,
                    help="controller settings TOML the conditions are applied to (default: the shipped settings)")
+    p.add_argument("--model", type=Path, default=None, help="another Cassie MJCF (default: the shipped model)")
+    p.add_argument("--joint-map", type=Path, default=None, help="names of --model's joints, motors, bodies, ... (as for run)")
     p.add_argument("--backend", choices=("process", "ray"), default="process",
                    help="process pool (default) or Ray (local instance, or the cluster at --address)")
     p.add_argument("--address", default=None, help="Ray cluster address (with --backend ray), e.g. auto or ray://host:10001")
@@ -417,7 +433,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true", help="keep the trials already in --out and run only the missing ones")
     p.add_argument("--plots", type=Path, default=Path("out/trials"), help="folder of trials_falls.png, trials_fig4.png")
     p.add_argument("--doc", type=Path, default=DOC)
-    p.add_argument("--section", default=None, help="section of --doc to rewrite (default trials, or gain-margin)")
+    p.add_argument("--section", default=None,
+                   help="section of --doc to rewrite (default: gain-margin with --gain-margin, trials with --realism ideal "
+                        "only (the earlier soft-contact campaign), else trials-hardware)")
     p.add_argument("--no-doc", action="store_true", help="do not touch the markdown file")
     p.add_argument("--no-fig4", action="store_true", help="skip the Fig. 4 trace runs")
     p.add_argument("--no-progress", action="store_true")
@@ -439,8 +457,9 @@ def command_line(args) -> str:
         a += [f"--terrain-sweep {f(args.terrain_sweep) or ''}", f"--push {args.push:g}", f"--model-error {args.model_error:g}",
               f"--sweep-speed {args.sweep_speed:g}", f"--sweep-conditions {','.join(args.sweep_conditions)}"]
     a += [f"--state {','.join(args.state)}", f"--realism {','.join(args.realism)}"]
-    if getattr(args, "settings", None) is not None:
-        a.append(f"--settings {args.settings}")
+    for flag in ("settings", "model", "joint_map"):
+        if getattr(args, flag, None) is not None:
+            a.append(f"--{flag.replace('_', '-')} {getattr(args, flag)}")
     return "python -m cassie_control trials " + " ".join(a)
 
 
@@ -455,7 +474,7 @@ def main(args: argparse.Namespace) -> int:
         args.state = ["true"]
     if args.conditions is None:
         args.conditions = ["off", "nominal"] if args.gain_margin else ["off", "nominal", "detected", "detected_noscale", "detected_feet"]
-    section = args.section or ("gain-margin" if args.gain_margin else "trials")
+    section = args.section or ("gain-margin" if args.gain_margin else "trials" if args.realism == ["ideal"] else "trials-hardware")
     base = None
     if getattr(args, "settings", None) is not None:
         from . import Controller
@@ -471,7 +490,8 @@ def main(args: argparse.Namespace) -> int:
     trace_speed = args.sweep_speed if args.sweep_speed in args.speeds else args.speeds[0]
     trace_src = f"terrain={args.terrain or 0.03:g}"
     trace_specs = [] if (args.no_fig4 or args.gain_margin) else [
-        make_spec(trace_speed, c, trace_src, args.seed0, min(args.duration, 6.0), args.state[0], 1.0, args.realism[0], base)
+        make_spec(trace_speed, c, trace_src, args.seed0, min(args.duration, 6.0), args.state[0], 1.0, args.realism[0], base,
+                  str(args.model or ""), str(args.joint_map or ""))
         for c in trace_conds]
     traces = {}
     with B.Backend(args.backend, args.workers, args.address, init=_init_worker, init_args=(base,)) as be:
