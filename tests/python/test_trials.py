@@ -94,7 +94,13 @@ def test_campaign_end_to_end_and_resume(tmp_path):
     text = doc.read_text()
     assert "<!-- trials:start -->" in text and "keep" in text
     assert "| 1.0 | terrain ±2 cm (ideal, true state) | detected |" in text and "payload +5 kg" in text
-    assert "|Δu| p99 near TD" in text
+    assert "max Δu p99 near TD" in text
+    # Every markdown table row has as many cells as its header (no stray "|" in a cell).
+    section = text.split("<!-- trials:start -->")[1].split("<!-- trials:end -->")[0]
+    for block in section.split("\n\n"):
+        rows = [l for l in block.splitlines() if l.startswith("|")]
+        if rows:
+            assert len({l.count("|") for l in rows}) == 1, block
     assert (tmp_path / "trials_fig4.png").exists()
     # Interrupted: two trials lost. --resume runs only those, and gives them back identically.
     lines = out.read_text().splitlines()

@@ -125,11 +125,12 @@ def table(summary: list[dict]) -> str:
 
 
 def effort_table(summary: list[dict]) -> str:
-    """The paper's metrics per cell: torque change near impacts and overall, time at a torque
-    limit, the longest run at a limit, the estimate's velocity error near impacts."""
-    lines = ["| speed (m/s) | uncertainty (realism, state) | condition | N | |Δu| p99 near TD (N·m/tick, mean) | |Δu| max near TD (max) | "
-             "|Δu| p99 all (mean) | time at a torque limit (%) | longest run at a limit (ticks, max) | "
-             "‖v̂ − v‖ peak near TD (m/s, mean) | vs off: |Δu| p99 lower / higher, p |",
+    """The paper's metrics per cell: torque change near impacts and overall ("max Δu": the largest
+    per-tick change over the motors, metrics.torque_change; no "|" in a markdown cell), time at a
+    torque limit, the longest run at a limit, the estimate's velocity error near impacts."""
+    lines = ["| speed (m/s) | uncertainty (realism, state) | condition | N | max Δu p99 near TD (N·m/tick, mean) | "
+             "max Δu near TD (max) | max Δu p99 all (mean) | time at a torque limit (%) | longest run at a limit (ticks, max) | "
+             "‖v̂ − v‖ peak near TD (m/s, mean) | vs off: max Δu p99 lower / higher, p |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for s in summary:
         vs = s.get("vs_off")
