@@ -189,3 +189,27 @@ def test_contact_source_overrides_the_realism_contact():
     assert strip(runs[0.002]) != strip(runs[0.02])
     from cassie_control import realism
     assert realism.Realism.hardware().contact_timeconst not in (0.002, 0.02)
+
+
+def test_define_a_condition_of_its_own():
+    name, items = trials.define_condition("slow:off;gait.stance_duration=0.3;objectives.left_toe.projected=false")
+    assert name == "slow" and items[:len(trials.CONDITIONS["off"])] == trials.CONDITIONS["off"]
+    assert items[-1] == ("objectives.left_toe", "projected", "false")
+    trials._register([(name, items)])
+    try:
+        text = trials.settings_for("slow")
+        assert "stance_duration = 0.3" in text and "enabled = false" in text
+        from cassie_control import Controller
+        Controller(settings=text)
+    finally:
+        trials.CONDITIONS.pop("slow", None)
+    for bad, msg in (("noname", "expected NAME"), ("x:nosuch;gait.a=1", "unknown base condition"), ("x:gait=1", "not table.key=value")):
+        with pytest.raises(ValueError, match=msg):
+            trials.define_condition(bad)
+    proc = subprocess.run([sys.executable, "-m", "cassie_control", "trials", "--conditions", "off,legacy", "--no-doc",
+                           "--n", "1", "--speeds", "1"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "unknown condition 'legacy'" in proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "cassie_control", "trials", "--conditions", "off,bad", "--no-doc",
+                           "--define", "bad:off;gait.stance_duration=-1", "--n", "1", "--speeds", "1"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "condition 'bad'" in proc.stderr and "stance_duration" in proc.stderr

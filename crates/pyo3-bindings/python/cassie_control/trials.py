@@ -35,6 +35,9 @@ Other options:
   ``--speeds`` × ``--sources`` (default ``none``) with ``--conditions`` (default ``off,nominal``);
   the gain margin of a condition is the highest factor with no fall at it or below
   (``trials_report.gain_margin``). Writes the ``gain-margin`` section by default.
+- ``--define NAME:[BASE;]table.key=value;...``: a condition of its own (e.g. the controller
+  before a change, by the settings that switch it off), and ``--refs`` (default ``off,nominal``):
+  the conditions every other one is compared with, paired.
 - ``--backend process|ray`` and ``--address``: where the trials run (``backends.py``); Ray is
   optional (``pip install ray==2.60.0``), local by default with ``--workers`` CPUs.
 - ``--resume``: keep the trials already in ``--out`` (same spec and settings) and run only the rest.
@@ -358,11 +361,37 @@ def _floats(s: str) -> list[float]:
 
 
 def _names(s: str) -> list[str]:
-    names = [x.strip() for x in s.split(",") if x.strip()]
-    for n in names:
-        if n not in CONDITIONS:
-            raise argparse.ArgumentTypeError(f"unknown condition {n!r} (one of {', '.join(CONDITIONS)})")
-    return names
+    """Condition names (checked in ``main``, after ``--define``)."""
+    return [x.strip() for x in s.split(",") if x.strip()]
+
+
+def define_condition(text: str) -> tuple[str, list[tuple[str, str, str]]]:
+    """``NAME:[BASE;]table.key=value;...`` -> (NAME, settings list): a condition of its own, from
+    an existing condition BASE (default: the base settings as they are) plus TOML overrides, e.g.
+    ``legacy:off;gait.variable_timing=false``. A clear error for a bad form or unknown BASE."""
+    name, sep, rest = text.partition(":")
+    name = name.strip()
+    if not sep or not re.fullmatch(r"[A-Za-z_][\w-]*", name):
+        raise ValueError(f"--define {text!r}: expected NAME:[BASE;]table.key=value;...")
+    items = [x.strip() for x in rest.split(";") if x.strip()]
+    out: list[tuple[str, str, str]] = []
+    if items and "=" not in items[0]:
+        base = items.pop(0)
+        if base not in CONDITIONS:
+            raise ValueError(f"--define {name}: unknown base condition {base!r} (one of {', '.join(CONDITIONS)})")
+        out += CONDITIONS[base]
+    for it in items:
+        path, eq, value = it.partition("=")
+        table, dot, key = path.strip().rpartition(".")
+        if not eq or not dot or not table or not key or not value.strip():
+            raise ValueError(f"--define {name}: {it!r} is not table.key=value")
+        out.append((table, key, value.strip()))
+    return name, out
+
+
+def _register(defined: list[tuple[str, list]]) -> None:
+    for name, items in defined:
+        CONDITIONS[name] = items
 
 
 def _sources(s: str) -> list[str]:
@@ -418,6 +447,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--realism", type=_realisms, default=["hardware"],
                    help="sim.Realism presets, comma-separated: hardware (default), ideal, each with optional "
                         "'+field=value' overrides, e.g. hardware+latency_ticks=0")
+    p.add_argument("--define", action="append", default=[], metavar="NAME:[BASE;]table.key=value;...",
+                   help="a condition of its own (repeatable): an existing condition BASE plus settings overrides, e.g. "
+                        "'legacy:off;gait.variable_timing=false' (TOML values)")
+    p.add_argument("--refs", type=_names, default=["off", "nominal"],
+                   help="conditions every other one is compared with, paired (default off,nominal)")
     p.add_argument("--gain-margin", action="store_true",
                    help="run the gain margin instead of the campaign: Kd of swing feet and pelvis x --gain-factors")
     p.add_argument("--gain-factors", type=_floats, default=[1.0, 1.5, 2.0, 3.0, 4.0])
@@ -463,8 +497,9 @@ def command_line(args) -> str:
     return "python -m cassie_control trials " + " ".join(a)
 
 
-def _init_worker(base):
+def _init_worker(base, defined=()):
     _set_base_settings(base)
+    _register(list(defined))
 
 
 def main(args: argparse.Namespace) -> int:
@@ -472,8 +507,18 @@ def main(args: argparse.Namespace) -> int:
 
     if args.no_estimator:
         args.state = ["true"]
+    try:
+        defined = [define_condition(x) for x in args.define]
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    _register(defined)
     if args.conditions is None:
         args.conditions = ["off", "nominal"] if args.gain_margin else ["off", "nominal", "detected", "detected_noscale", "detected_feet"]
+    for n in args.conditions + args.sweep_conditions + args.refs:
+        if n not in CONDITIONS:
+            print(f"error: unknown condition {n!r} (one of {', '.join(CONDITIONS)}; --define adds one)", file=sys.stderr)
+            return 2
     section = args.section or ("gain-margin" if args.gain_margin else "trials" if args.realism == ["ideal"] else "trials-hardware")
     base = None
     if getattr(args, "settings", None) is not None:
@@ -481,6 +526,13 @@ def main(args: argparse.Namespace) -> int:
         base = args.settings.read_text()
         Controller(base)  # a clear error now, not in every worker
     _set_base_settings(base)
+    from . import Controller
+    for n in sorted(set(args.conditions + args.sweep_conditions)):
+        try:
+            Controller(settings_for(n, base))
+        except Exception as e:  # noqa: BLE001 (the bindings' SettingsError): name the condition
+            print(f"error: condition {n!r}: {e}", file=sys.stderr)
+            return 2
     args._base = base
     if args.backend == "ray" and not B.ray_available():
         print(f"error: {B.RAY_HINT}", file=sys.stderr)
@@ -494,7 +546,7 @@ def main(args: argparse.Namespace) -> int:
                   str(args.model or ""), str(args.joint_map or ""))
         for c in trace_conds]
     traces = {}
-    with B.Backend(args.backend, args.workers, args.address, init=_init_worker, init_args=(base,)) as be:
+    with B.Backend(args.backend, args.workers, args.address, init=_init_worker, init_args=(base, defined)) as be:
         if args.from_jsonl is not None:
             rows = B.read_jsonl(args.from_jsonl)
             for r in rows:  # rows of the campaigns before composed sources
@@ -506,7 +558,7 @@ def main(args: argparse.Namespace) -> int:
         if trace_specs:
             for r in B.run_all(be, _trace_trial, trace_specs):
                 traces[r["condition"]] = r["trace"]
-    summary = TR.summarise(rows, list(CONDITIONS))
+    summary = TR.summarise(rows, list(CONDITIONS), tuple(args.refs))
     out_base = args.from_jsonl or args.out
     out_base.with_suffix(".summary.json").write_text(json.dumps(summary, indent=1))
     head = (f"Command: `{command_line(args)}` ({_dt.date.today().isoformat()}; {len(rows)} trials of {args.duration:g} s, "
@@ -524,7 +576,7 @@ def main(args: argparse.Namespace) -> int:
         falls_png = TR.plot_falls(summary, args.plots / "trials_falls.png")
         body = [head, "", TR.table(summary), "", "Effort and estimate near impacts:", "", TR.effort_table(summary), "",
                 "Verdicts (projection conditions vs off, p < 0.05 = significant):", "", *TR.verdicts(summary), "",
-                "Pooled over cells (same test on the summed discordant pairs):", "", *TR.pooled(summary, list(CONDITIONS)), ""]
+                "Pooled over cells (same test on the summed discordant pairs):", "", *TR.pooled(summary, list(CONDITIONS), tuple(args.refs)), ""]
         if falls_png:
             body.append(f"Falls vs uncertainty magnitude: `{falls_png}`. ")
         if traces:
@@ -532,7 +584,7 @@ def main(args: argparse.Namespace) -> int:
             fig4_png = TR.plot_traces({c: traces[c] for c in trace_conds if c in traces}, args.plots / "trials_fig4.png",
                                       f"{trace_speed:g} m/s, {S.describe_all(S.parse(trace_src))}, seed {args.seed0}", window)
             body.append(f"Fig. 4-style feedback traces, one seed, off vs on: `{fig4_png}`.")
-        printed = [TR.table(summary), TR.effort_table(summary), *TR.verdicts(summary), *TR.pooled(summary, list(CONDITIONS))]
+        printed = [TR.table(summary), TR.effort_table(summary), *TR.verdicts(summary), *TR.pooled(summary, list(CONDITIONS), tuple(args.refs))]
     if not args.no_doc:
         rewrite_section(args.doc, section, "\n".join(body))
     print("\n".join(printed))

@@ -55,9 +55,10 @@ def _paired_lower(a: dict, b: dict, key: str) -> tuple[int, int, int]:
     return lo, hi, n
 
 
-def summarise(rows: list[dict], order: list[str]) -> list[dict]:
+def summarise(rows: list[dict], order: list[str], refs: tuple[str, ...] = REFS) -> list[dict]:
     """Per cell: falls, time to fall, speed, touchdown offsets, Fig. 4 peaks, effort metrics and
-    the paired tests against ``off`` and ``nominal`` (falls, and the near-impact |Δu| p99)."""
+    the paired tests against each of ``refs`` (default ``off`` and ``nominal``: falls, and the
+    near-impact |Δu| p99), stored as ``vs_<ref>``."""
     by: dict[tuple, dict[int, dict]] = {}
     for r in rows:
         by.setdefault(group_key(r) + (r["condition"],), {})[r["seed"]] = r
@@ -77,7 +78,7 @@ def summarise(rows: list[dict], order: list[str]) -> list[dict]:
             s[k] = _mean(rs, k)
         for k in ("du_impact_max", "du_all_max", "limit_run_max"):
             s[k] = _max(rs, k)
-        for ref in REFS:
+        for ref in refs:
             other = by.get((v, src, realism, state, kd, ref))
             if ref == cond or other is None:
                 continue
@@ -165,12 +166,12 @@ def verdicts(summary: list[dict]) -> list[str]:
     return out
 
 
-def pooled(summary: list[dict], order: list[str]) -> list[str]:
+def pooled(summary: list[dict], order: list[str], refs: tuple[str, ...] = REFS) -> list[str]:
     """Sign tests pooled over cells (the pairs are independent trials): per condition vs off (and
     vs nominal), per group without its speed, and over every cell."""
     groups: dict[tuple, list[int]] = {}
     for s in summary:
-        for ref in REFS:
+        for ref in refs:
             vs = s.get(f"vs_{ref}")
             if not vs:
                 continue
@@ -182,7 +183,7 @@ def pooled(summary: list[dict], order: list[str]) -> list[str]:
                 g[3] += 1
     rank = {c: i for i, c in enumerate(order)}
     out = []
-    for (ref, cond, where), (b, c, n, k) in sorted(groups.items(), key=lambda kv: (kv[0][0] != "off", kv[0][2] == "every cell",
+    for (ref, cond, where), (b, c, n, k) in sorted(groups.items(), key=lambda kv: (refs.index(kv[0][0]), kv[0][2] == "every cell",
                                                                                     kv[0][2], rank.get(kv[0][1], 99))):
         p = sign_test(b, c)
         word = ("less robust" if b > c else "more robust") if p < 0.05 else "no significant difference"
