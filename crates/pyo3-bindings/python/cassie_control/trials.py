@@ -43,6 +43,7 @@ Other options:
 - ``--resume``: keep the trials already in ``--out`` (same spec and settings) and run only the rest.
 - ``--model PATH`` and ``--joint-map PATH``: another Cassie MJCF and its name map (as for ``run``);
   every source finds its parts as the harness does (``modelmap``).
+- ``--no-fig4``: skip the Fig. 4 trace runs (one seed per condition, traced, for the plot).
 - ``--from-jsonl FILE``: re-render the tables, doc and plots from a trials file (the Fig. 4 trace
   runs are re-run).
 
@@ -439,8 +440,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--terrain-sweep", type=_floats, default=[0.01, 0.02, 0.03, 0.04], help="terrain magnitudes (m) at --sweep-speed")
     p.add_argument("--push", type=float, default=60.0, help="push pulse force (N) at --sweep-speed; 0: none")
     p.add_argument("--model-error", type=float, default=0.2, help="mass/inertia/stiffness scale error at --sweep-speed; 0: none")
-    p.add_argument("--sweep-speed", type=float, default=1.0)
-    p.add_argument("--sweep-conditions", type=_names, default=["off", "nominal", "detected"])
+    p.add_argument("--sweep-speed", type=float, default=1.0, help="speed of the sweep cells (m/s)")
+    p.add_argument("--sweep-conditions", type=_names, default=["off", "nominal", "detected"], help="conditions of the sweep cells")
     p.add_argument("--state", type=_states, default=["est"],
                    help="what the controller sees: est (the state estimator, default), true, or both: est,true")
     p.add_argument("--no-estimator", action="store_true", help="the true state only (= --state true)")
@@ -454,7 +455,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="conditions every other one is compared with, paired (default off,nominal)")
     p.add_argument("--gain-margin", action="store_true",
                    help="run the gain margin instead of the campaign: Kd of swing feet and pelvis x --gain-factors")
-    p.add_argument("--gain-factors", type=_floats, default=[1.0, 1.5, 2.0, 3.0, 4.0])
+    p.add_argument("--gain-factors", type=_floats, default=[1.0, 1.5, 2.0, 3.0, 4.0],
+                   help="Kd factors of the gain margin (default 1,1.5,2,3,4)")
     p.add_argument("--settings", type=Path, default=None,
                    help="controller settings TOML the conditions are applied to (default: the shipped settings)")
     p.add_argument("--model", type=Path, default=None, help="another Cassie MJCF (default: the shipped model)")
@@ -466,13 +468,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("out/trials.jsonl"), help="JSONL of the trials, one line each as it finishes")
     p.add_argument("--resume", action="store_true", help="keep the trials already in --out and run only the missing ones")
     p.add_argument("--plots", type=Path, default=Path("out/trials"), help="folder of trials_falls.png, trials_fig4.png")
-    p.add_argument("--doc", type=Path, default=DOC)
+    p.add_argument("--doc", type=Path, default=DOC, help="markdown file whose --section is rewritten")
     p.add_argument("--section", default=None,
                    help="section of --doc to rewrite (default: gain-margin with --gain-margin, trials with --realism ideal "
                         "only (the earlier soft-contact campaign), else trials-hardware)")
     p.add_argument("--no-doc", action="store_true", help="do not touch the markdown file")
     p.add_argument("--no-fig4", action="store_true", help="skip the Fig. 4 trace runs")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--from-jsonl", type=Path, default=None,
                    help="re-render the summary, doc and plots from this trials file instead of running the trials")
 

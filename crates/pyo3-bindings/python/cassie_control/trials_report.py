@@ -17,6 +17,8 @@ import numpy as np
 from . import sources as S
 
 REFS = ("off", "nominal")
+#: Issue 11: no motor at its torque limit for more than this many consecutive ticks.
+LIMIT_RUN_BOUND = 50
 
 
 def sign_test(b: int, c: int) -> float:
@@ -78,6 +80,7 @@ def summarise(rows: list[dict], order: list[str], refs: tuple[str, ...] = REFS) 
             s[k] = _mean(rs, k)
         for k in ("du_impact_max", "du_all_max", "limit_run_max"):
             s[k] = _max(rs, k)
+        s["limit_run_over"] = sum(1 for r in rs if (r.get("limit_run_max") or 0) > LIMIT_RUN_BOUND)
         for ref in refs:
             other = by.get((v, src, realism, state, kd, ref))
             if ref == cond or other is None:
@@ -131,8 +134,9 @@ def effort_table(summary: list[dict]) -> str:
     torque limit, the longest run at a limit, the estimate's velocity error near impacts."""
     lines = ["| speed (m/s) | uncertainty (realism, state) | condition | N | max Δu p99 near TD (N·m/tick, mean) | "
              "max Δu near TD (max) | max Δu p99 all (mean) | time at a torque limit (%) | longest run at a limit (ticks, max) | "
+             f"trials with a run > {LIMIT_RUN_BOUND} ticks | "
              "‖v̂ − v‖ peak near TD (m/s, mean) | vs off: max Δu p99 lower / higher, p |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for s in summary:
         vs = s.get("vs_off")
         cmp_ = "–" if vs is None else f"{vs['du_lower']} / {vs['du_higher']}, p = {vs['du_p']:.3g}"
@@ -141,6 +145,7 @@ def effort_table(summary: list[dict]) -> str:
         lines.append(f"| {s['speed']:.1f} | {_where(s)} | {s['condition']} | {s['n']} | {_f(s['du_impact_p99'], '{:.1f}')} | "
                      f"{_f(s['du_impact_max'], '{:.1f}')} | {_f(s['du_all_p99'], '{:.1f}')} | "
                      f"{_f(s['limit_fraction'] and s['limit_fraction'] * 100, '{:.2f}')} | {_f(s['limit_run_max'], '{:.0f}')} | "
+                     f"{s['limit_run_over']} / {s['n']} | "
                      f"{_f(s['vel_err_impact_max'], '{:.3f}')} | {cmp_} |")
     return "\n".join(lines)
 
