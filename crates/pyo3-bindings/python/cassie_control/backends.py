@@ -129,13 +129,14 @@ def stream(backend: Backend, fn: Callable, specs: Sequence[dict], out: Path, key
     wanted = {key(s): s for s in specs}
     kept: dict[str, dict] = {}
     if resume:
-        for r in read_jsonl(out):
+        previous = read_jsonl(out)
+        for r in previous:
             k = key(r)
             if k in wanted:
                 kept[k] = r
-        # Rewrite with the parsed rows only (a torn last line would glue onto the next append).
-        others = [r for r in read_jsonl(out)]
-        out.write_text("".join(json.dumps(r) + "\n" for r in others))
+        # Rewrite with the parsed rows only (a torn last line would glue onto the next append);
+        # rows of other campaigns in the file are kept too.
+        out.write_text("".join(json.dumps(r) + "\n" for r in previous))
     todo = [s for k, s in wanted.items() if k not in kept]
     got: dict[str, dict] = dict(kept)
     bar = None
