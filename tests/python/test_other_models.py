@@ -245,3 +245,23 @@ def test_a_model_without_keyframe_starts_from_our_stand_pose():
     with pytest.raises(ValueError, match="start_height"):
         initial_state(m2, d, mm, start_height=-1.0)
     assert initial_state(m2, d, mm, start_height=1.2) == "stand_pose" and d.qpos[2] == 1.2
+
+
+def test_bodies_and_geoms_map_by_name_and_missing_ones_are_named():
+    m, names = _like_menagerie()
+    feet_by_joint = ModelMap(m, names).contacts.feet
+    # The foot bodies: by the toe joints' bodies, or mapped explicitly; foot geoms by name too.
+    named = dict(names, body={"toe_left": "toe_left", "toe_right": "toe_right"})
+    assert ModelMap(m, named).contacts.feet == feet_by_joint
+    with pytest.raises(ModelMapError, match="body 'left-foot'"):
+        ModelMap(m, dict(names, body={"toe_left": "left-foot"}))
+    with pytest.raises(ModelMapError, match="geom 'nope'"):
+        ModelMap(m, dict(names, geom={"floor": "nope"}))
+    spec_floor = dict(names, geom={"floor": ["floor"]})
+    assert ModelMap(m, spec_floor).contacts.terrain == {m.geom("floor").id}
+    # A foot body with no geom that can touch the floor is an error, not a robot that never lands.
+    pelvis_foot = dict(names, body={"toe_left": "yaw_left"})
+    with pytest.raises(ModelMapError, match="yaw_left"):
+        ModelMap(m, pelvis_foot)
+    with pytest.raises(ModelMapError, match="site 'imu2'"):
+        ModelMap(m, dict(names, site={"imu": "imu2"}), need_imu=True)
