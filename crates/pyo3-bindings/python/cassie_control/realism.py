@@ -12,7 +12,8 @@ idealised harness the project used before issue 13):
   actuator's ``user`` value in rpm in Agility's and Menagerie's ``cassie.xml``) and τ_max the rotor
   torque limit (``ctrlrange``), the limit is ``τ_lim = clamp(2 τ_max (1 − |ω|/ω₀), 0, τ_max)``:
   full torque up to half the no-load speed, then linear down to zero at the no-load speed, and
-  the command is clipped to it by magnitude. On the joint side (ω = gear · q̇) this is the same
+  the command is clipped to it by magnitude (in both directions: like Agility's, the model does
+  not distinguish braking from driving). On the joint side (ω = gear · q̇) this is the same
   curve with τ_max × gear and ω₀ / gear. Agility evaluates the limit when the command arrives;
   here it is evaluated at every physics step (0.5 ms) at the current speed (the back-EMF acts
   at the speed the rotor has when the torque is applied).
