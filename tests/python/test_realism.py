@@ -233,3 +233,20 @@ def test_realism_validates_its_fields():
     assert Realism() == Realism.hardware()
     ideal = Realism.ideal()
     assert (ideal.contact_timeconst, ideal.motor_model, ideal.latency_ticks, ideal.encoder_bits) == (0.02, False, 0, False)
+
+
+def test_bridge_actuation_counts_the_delay_in_ticks_at_two_commands_per_tick():
+    """The bridge passes its newest torques at every 0.5 ms step: 3 ticks = 6 steps."""
+    m = mujoco.MjModel.from_xml_path(str(model_path("mjcf")))
+    mm = ModelMap(m)
+    act = Actuation(Realism.hardware(), MotorModel.from_model(m, mm.act), commands_per_tick=2)
+    out = []
+    for step in range(12):
+        act.command(np.full(10, 10.0 if step >= 2 else 0.0))
+        out.append(act.torque(np.zeros(10))[0])
+    assert out.index(10.0) == 2 + 2 * Realism.hardware().latency_ticks
+    # At speed the same path applies the motor curve (knee at 6 rad/s: 2·195.2·(1 − 6/8.5085)).
+    act = Actuation(dataclasses.replace(Realism.hardware(), latency_ticks=0), act.motors, commands_per_tick=2)
+    act.command(np.full(10, 500.0))
+    knee = act.torque(np.array([0, 0, 0, 6.0, 0, 0, 0, 0, 0, 0]))[3]
+    assert knee == pytest.approx(2 * 195.2 * (1 - 6.0 / act.motors.no_load_speed[3]))

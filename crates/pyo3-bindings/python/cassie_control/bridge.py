@@ -137,9 +137,8 @@ def main(args: argparse.Namespace) -> int:
     gyro_adr, accel_adr = mm.gyro_adr, mm.accel_adr
     # The robot's actuation (issue 13): the delay counts 1 ms ticks, i.e. 2 physics steps here
     # (the bridge plays the robot at 2 kHz); the motor model acts at every step.
-    steps_per_tick = int(round(1e-3 / SIM_DT))
-    delay = [np.zeros(10) for _ in range(realism.latency_ticks * steps_per_tick)]
     motors = R.MotorModel.from_model(m, act)
+    actuation = R.Actuation(realism, motors, commands_per_tick=int(round(1e-3 / SIM_DT)))
     encoders = R.Encoders(JOINTS, [JOINTS[i] for i in _MOTOR_Q], motors.gear) if realism.encoder_bits else None
     link = RobotLink(args.transport, prefix=args.shm_prefix, local=args.udp_local, peer=args.udp_peer)
     operator = _Operator(args)
@@ -216,11 +215,10 @@ def main(args: argparse.Namespace) -> int:
         if _within(t, args.kill_at, args.kill_for) or _within(t, args.rearm_at, 0.02):
             radio[8] = 0.0
         applied = u if radio[8] == 1.0 else np.zeros(10)
-        if delay:  # Agility's torque delay line (STO acts before it, as in Agility's simulator)
-            delay.append(applied.copy())
-            applied = delay.pop(0)
-        if realism.motor_model:
-            applied = motors.apply(applied, d.qvel[mm.motor_dof])
+        # Agility's torque delay line (STO acts before it, as in Agility's simulator), then the
+        # motors' torque-speed limit at this step's speeds: the same path as sim.simulate's.
+        actuation.command(applied)
+        applied = actuation.torque(d.qvel[mm.motor_dof])
         d.ctrl[act] = mm.ctrl_of(applied)
         jm.state(d, q, v)  # the state this step's sensors belong to
         if encoders is not None:

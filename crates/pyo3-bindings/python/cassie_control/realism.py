@@ -218,10 +218,12 @@ class Actuation:
     ``limited_steps / steps``: share of (motor, physics step) pairs whose command was at or beyond
     the limit in force (the speed-dependent one with the motor model, else ± torque_limit)."""
 
-    def __init__(self, realism: Realism, motors: MotorModel, n: int = 10):
+    def __init__(self, realism: Realism, motors: MotorModel, n: int = 10, commands_per_tick: int = 1):
+        """``commands_per_tick``: how often ``command`` is called per 1 ms tick (the bridge
+        passes its newest torques at every 0.5 ms step: 2), so the delay stays in ticks."""
         self.motors = motors
         self.speed_limit = realism.motor_model
-        self.delay = [np.zeros(n) for _ in range(realism.latency_ticks)]
+        self.delay = [np.zeros(n) for _ in range(realism.latency_ticks * commands_per_tick)]
         self.commanded = np.zeros(n)
         self.applied = np.zeros(n)  # joint side, the last physics step
         self.limit = motors.torque_limit.copy()  # the limit of the last physics step (N·m)
@@ -229,7 +231,8 @@ class Actuation:
         self.steps = 0
 
     def command(self, u: np.ndarray) -> None:
-        """The controller's joint-side torques of this tick; the delayed ones become current."""
+        """The controller's joint-side torques of this tick (or step, see ``commands_per_tick``);
+        the delayed ones become current."""
         if self.delay:
             self.delay.append(np.array(u, dtype=float))
             self.commanded = self.delay.pop(0)
