@@ -10,10 +10,15 @@
 
 mod log;
 mod record;
+mod running;
 mod settings;
+mod standing;
 
 use dynamics::{Cassie, Data, forward_kinematics_vel, point_position};
-use fsm::{Command, CommandFilter, Fsm, GaitInput, HeadingReference, Mode, Side, SwingTrajectory, alpha_at, raibert_footstep, toe_target};
+use fsm::{
+    Activity, Command, CommandFilter, Fsm, GaitInput, GaitPoint, GaitRequest, GaitSchedule, HeadingReference, Mode, SequenceOutput, Sequencer,
+    Side,
+};
 use nalgebra::{Matrix3, UnitQuaternion, Vector2, Vector3};
 use osc::cassie_objectives::{index, running_objectives};
 use osc::{Osc, OscInput, QpStatus, Reference, Stance};
@@ -21,7 +26,7 @@ use thiserror::Error;
 
 pub use log::OBJECTIVE_NAMES;
 pub use record::{ObjectiveRecord, TickRecord};
-pub use settings::{CompositionSettings, ControllerSettings, ObjectiveGains, ProjectionWindow};
+pub use settings::{CompositionSettings, ControllerSettings, ObjectiveGains, ProjectionWindow, StandSettings};
 
 /// The shipped default settings (`config/controller.toml`).
 pub const DEFAULT_SETTINGS: &str = include_str!("../../../config/controller.toml");
@@ -49,7 +54,9 @@ pub enum ControllerError {
 /// What one tick did, besides the torques.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepInfo {
-    /// Gait mode.
+    /// What the robot is doing (standing, starting, running, stopping, settling).
+    pub activity: Activity,
+    /// Gait mode (while not running: the stance side, left stance when standing).
     pub mode: Mode,
     /// Projection blend α used.
     pub alpha: f64,
@@ -72,6 +79,12 @@ pub struct Controller {
     data: Data,
     settings: ControllerSettings,
     fsm: Fsm,
+    /// The gait clock has been restarted for the current run.
+    fsm_started: bool,
+    sequencer: Sequencer,
+    sequence: SequenceOutput,
+    schedule: Option<GaitSchedule>,
+    command_rejection: Option<fsm::CommandRejection>,
     filter: CommandFilter,
     heading: HeadingReference,
     osc: Osc,
@@ -85,6 +98,9 @@ pub struct Controller {
     touchdown_detected: [f64; 2],
     /// Integral of the (sagittal, lateral) speed error in the yaw frame, times the gain (m/s).
     speed_correction: Vector2<f64>,
+    /// Settling: the other foot (minus pelvis, yaw frame) and the time when settling began.
+    settle_from: Vector3<f64>,
+    settle_t0: f64,
     record: TickRecord,
 }
 
@@ -96,6 +112,35 @@ pub(crate) fn mode_index(mode: Mode) -> usize {
         Mode::RightStance => 2,
         Mode::RightFlight => 3,
     }
+}
+
+/// One tick's plan for the OSC.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Plan {
+    /// Gait mode reported (the stance side when not running).
+    mode: Mode,
+    /// Objectives' mode index (`osc::cassie_objectives::mode`).
+    osc_mode: usize,
+    stance: Stance,
+    alpha: f64,
+    impact_foot: Option<usize>,
+}
+
+/// Kinematics every plan uses, from this tick's forward kinematics.
+pub(crate) struct Kinematics {
+    quat: UnitQuaternion<f64>,
+    yaw: f64,
+    /// World → yaw frame.
+    yaw_t: Matrix3<f64>,
+    p_pelvis: Vector3<f64>,
+    /// Toe origins (world).
+    feet: [Vector3<f64>; 2],
+    /// Pelvis velocity in the yaw frame (x forward, y left).
+    v_yaw: Vector2<f64>,
+}
+
+fn lerp(a: f64, b: f64, s: f64) -> f64 {
+    a + (b - a) * s.clamp(0.0, 1.0)
 }
 
 fn ramp(r: [f64; 2], s: f64) -> f64 {
@@ -132,7 +177,12 @@ impl Controller {
             apply_gains(obj, g);
         }
         let osc = Osc::new(&cassie, settings.osc.clone(), objectives)?;
-        let fsm = Fsm::new(settings.gait).map_err(|e| ControllerError::Fsm(e.to_string()))?;
+        // The controller gives the clock each mode's nominal duration (speed schedule, start ramp).
+        let gait = fsm::GaitSettings { scheduled_durations: true, ..settings.gait };
+        let fsm = Fsm::new(gait).map_err(|e| ControllerError::Fsm(e.to_string()))?;
+        let sequencer = Self::new_sequencer(&settings)?;
+        let schedule =
+            if settings.gait_schedule.is_empty() { None } else { Some(GaitSchedule::new(&settings.gait_schedule).map_err(|e| ControllerError::Setting(e.to_string()))?) };
         let filter = CommandFilter::new(settings.references.command).map_err(|e| ControllerError::Fsm(e.to_string()))?;
         let heading = HeadingReference::new(settings.references.heading).map_err(|e| ControllerError::Fsm(e.to_string()))?;
         let data = Data::new(&cassie.model);
@@ -141,6 +191,11 @@ impl Controller {
             data,
             settings,
             fsm,
+            fsm_started: false,
+            sequence: SequenceOutput { activity: sequencer.activity(), time_in_activity: 0.0, changed: false, ramp: 0.0, settle_side: Side::Left },
+            sequencer,
+            schedule,
+            command_rejection: None,
             filter,
             heading,
             osc,
@@ -152,8 +207,55 @@ impl Controller {
             contact_last: [true; 2],
             touchdown_detected: [f64::NEG_INFINITY; 2],
             speed_correction: Vector2::zeros(),
+            settle_from: Vector3::zeros(),
+            settle_t0: 0.0,
             record: TickRecord::default(),
         })
+    }
+
+    fn new_sequencer(settings: &ControllerSettings) -> Result<Sequencer, ControllerError> {
+        let s = if settings.stand.start_running { Sequencer::running(settings.sequence) } else { Sequencer::new(settings.sequence) };
+        s.map_err(|e| ControllerError::Setting(format!("sequence: {e}")))
+    }
+
+    /// Ask to run (from standing, after the weight shift) or to stop and stand; takes effect at
+    /// the next [`Controller::step`].
+    pub fn request(&mut self, request: GaitRequest) {
+        self.sequencer.request(request);
+    }
+
+    /// What the robot is doing now.
+    pub fn activity(&self) -> Activity {
+        self.sequencer.activity()
+    }
+
+    /// The last tick's sequence output (activity, ramp).
+    pub fn sequence(&self) -> &SequenceOutput {
+        &self.sequence
+    }
+
+    /// The gait's values at filtered command speed `vx` (m/s) and start ramp `ramp` ∈ [0, 1]:
+    /// the schedule's row (or the fixed settings), with the first strides' flight time and
+    /// pelvis drop ramped in from standing.
+    pub fn gait_point(&self, vx: f64, ramp: f64) -> GaitPoint {
+        let s = &self.settings;
+        let gp = self.schedule.as_ref().map_or(
+            GaitPoint {
+                speed: vx.abs(),
+                stance_duration: s.gait.stance_duration,
+                flight_duration: s.gait.flight_duration,
+                raibert_gains: s.references.raibert.gains,
+                rest_length: s.controller.rest_length,
+                swing_height: s.references.swing.mid_height,
+            },
+            |sch| sch.at(vx),
+        );
+        let seq = &s.sequence;
+        GaitPoint {
+            flight_duration: lerp(seq.first_flight_duration.min(gp.flight_duration), gp.flight_duration, ramp),
+            rest_length: lerp(s.stand.height.max(gp.rest_length), gp.rest_length, ramp),
+            ..gp
+        }
     }
 
     /// The shipped model with the shipped settings.
@@ -191,176 +293,105 @@ impl Controller {
     pub fn step(&mut self, t: f64, q: &[f64], v: &[f64], command: Command, contacts: Option<[bool; 2]>) -> ([f64; 10], StepInfo) {
         let t0 = *self.t_start.get_or_insert(t);
         let dt = if self.record.t > 0.0 || t > t0 { (t - self.t_last).clamp(0.0, 0.01) } else { self.settings.controller.dt };
-        self.t_last = t;
+        let backwards = !(t >= self.t_last);
+        self.t_last = if backwards { self.t_last } else { t };
         let tf = t - t0;
-        let ok = self.prepare(tf, dt, q, v, &command, contacts);
-        let (mode, alpha, impact_foot) = ok.unwrap_or((Mode::LeftStance, 0.0, None));
-        let stance = match mode {
-            Mode::LeftStance => Stance::Left,
-            Mode::RightStance => Stance::Right,
-            _ => Stance::Flight,
-        };
+        // Time that goes backwards (or is not finite) makes the tick unusable, not a panic.
+        let plan = if backwards { None } else { self.prepare(tf, dt, q, v, &command, contacts) };
+        let p = plan.unwrap_or(Plan { mode: Mode::LeftStance, osc_mode: 0, stance: Stance::Left, alpha: 0.0, impact_foot: None });
+        let (mode, alpha, impact_foot, stance) = (p.mode, p.alpha, p.impact_foot, p.stance);
         let input = OscInput {
             q,
             v,
-            mode: mode_index(mode),
+            mode: p.osc_mode,
             stance,
             references: &self.references,
-            alpha: if ok.is_some() { alpha } else { 0.0 },
+            alpha: if plan.is_some() { alpha } else { 0.0 },
             impact_foot,
             dt: self.settings.controller.dt,
         };
         let started = std::time::Instant::now();
         let out = self.osc.update(&self.cassie, &mut self.data, &input);
         let solve_time = started.elapsed().as_secs_f64();
-        let status = if ok.is_some() { out.status } else { QpStatus::NanInput };
+        let status = if plan.is_some() { out.status } else { QpStatus::NanInput };
         let mut u = [0.0; 10];
         u.copy_from_slice(out.u.as_slice());
         let qp_path = self.osc.solve_path(stance);
         let info = StepInfo {
+            activity: self.sequencer.activity(),
             mode,
             alpha,
             status,
             command: out.command,
             iterations: out.iterations,
             qp_path,
-            command_rejection: self.filter.rejection(),
+            command_rejection: self.command_rejection,
         };
         self.record.fill(t, q, v, &self.filter.output(), &info, impact_foot, &u, solve_time, &self.osc, &self.references);
+        self.record.ramp = self.sequence.ramp;
         (u, info)
     }
 
-    /// Gait clock and references for this tick; `None` if the state is unusable (the OSC then
-    /// reports NaN input and falls back).
-    fn prepare(
-        &mut self,
-        t: f64,
-        dt: f64,
-        q: &[f64],
-        v: &[f64],
-        command: &Command,
-        contacts: Option<[bool; 2]>,
-    ) -> Option<(Mode, f64, Option<usize>)> {
-        let model = &self.cassie.model;
-        forward_kinematics_vel(model, &mut self.data, q, v).ok()?;
-        let cmd = self.filter.update(dt.max(1e-6), command).ok()?;
+    /// The plan of this tick (activity, gait clock, references); `None` if the state is
+    /// unusable (the OSC then reports NaN input and falls back).
+    fn prepare(&mut self, t: f64, dt: f64, q: &[f64], v: &[f64], command: &Command, contacts: Option<[bool; 2]>) -> Option<Plan> {
+        forward_kinematics_vel(&self.cassie.model, &mut self.data, q, v).ok()?;
+        let k = self.kinematics(v)?;
+        // The sequence: standing, starting, running, stopping, settling.
+        let cs = &self.settings.references.command;
+        let accepted = cs.check(command).is_none();
+        let th = self.settings.sequence.command_threshold;
+        let active = accepted && (command.vx.abs() > th || command.vy.abs() > th || command.yaw_rate.abs() > th);
+        let gait_mode = if self.sequencer.activity().is_gait() { self.fsm.last_output().map(|o| o.mode) } else { None };
+        let seq = self.sequencer.update(t, active, k.v_yaw.x, gait_mode, contacts);
+        self.sequence = seq;
+        // The command drives the gait only while starting or running; otherwise it ramps to zero.
+        let drive = matches!(seq.activity, Activity::Starting | Activity::Running);
+        let effective = if drive { *command } else { Command::default() };
+        let cmd = self.filter.update(dt.max(1e-6), &effective).ok()?;
+        self.command_rejection = cs.check(command);
+        if !seq.activity.is_gait() {
+            self.fsm_started = false;
+        }
+        match seq.activity {
+            Activity::Standing | Activity::Starting => self.standing_plan(t, &k, &seq),
+            Activity::Settling => self.settling_plan(t, q, v, &k, &seq),
+            Activity::Running | Activity::Stopping => {
+                if seq.changed && seq.activity == Activity::Running && !self.fsm_started {
+                    let gp = self.gait_point(cmd.vx, seq.ramp);
+                    let input = GaitInput { stance_duration: gp.stance_duration, flight_duration: gp.flight_duration, ..GaitInput::NONE };
+                    self.fsm.restart_with(t, Mode::LeftStance, &input).ok()?;
+                    self.fsm_started = true;
+                }
+                self.running_plan(t, dt, q, v, &k, &cmd, contacts, &seq)
+            }
+        }
+    }
+
+    /// Pelvis pose, yaw frame, toe positions and the pelvis velocity in the yaw frame.
+    fn kinematics(&self, v: &[f64]) -> Option<Kinematics> {
         let r_pelvis = self.data.body_rotation[0];
         let p_pelvis = self.data.body_position[0];
         let quat = UnitQuaternion::from_matrix(&r_pelvis);
         let yaw = fsm::yaw_of(&quat);
+        if !yaw.is_finite() || v.len() < 2 {
+            return None;
+        }
         let yaw_r = *nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw).matrix();
         let yaw_t: Matrix3<f64> = yaw_r.transpose();
         let feet = [
             point_position(&self.data, self.cassie.toe_bodies[0], &Vector3::zeros()),
             point_position(&self.data, self.cassie.toe_bodies[1], &Vector3::zeros()),
         ];
-        let mode_now = self.fsm.last_output().map_or(self.settings.gait.initial_mode, |o| o.mode);
-        let stance_side = mode_now.stance_side().unwrap_or(mode_now.last_stance_side());
-        let c = &self.cassie.contacts[stance_side.index()];
-        let ground = 0.5 * (point_position(&self.data, c[0].body, &c[0].point).z + point_position(&self.data, c[1].body, &c[1].point).z);
-        let gait_in = GaitInput { pelvis_height: p_pelvis.z - ground, pelvis_vertical_velocity: v[2], contact: contacts, ..GaitInput::NONE };
-        let out = self.fsm.update(t, &gait_in).ok()?;
-
-        // Latch each foot's position relative to the pelvis during its own stance.
-        for side in [Side::Left, Side::Right] {
-            let k = side.index();
-            if out.mode.in_contact(side) || !self.latched[k] {
-                self.liftoff[k] = yaw_t * (feet[k] - p_pelvis);
-                self.latched[k] = true;
-            }
-        }
-        let refs = &mut self.references;
-        for r in refs.iter_mut() {
-            *r = Reference::default();
-        }
-        let comp = &self.settings.controller;
-        // SLIP-inspired pelvis target relative to the stance toe (eq. 13 with a constant L).
-        refs[index::PELVIS_LEFT_STANCE].y = Vector3::new(0.0, -comp.pelvis_lateral_offset, comp.rest_length);
-        refs[index::PELVIS_RIGHT_STANCE].y = Vector3::new(0.0, comp.pelvis_lateral_offset, comp.rest_length);
-        // Heading: roll and pitch level, yaw turning at the commanded rate.
-        let heading = self.heading.target(&quat, cmd.yaw_rate).ok()?;
-        refs[index::PELVIS_ROTATION].orientation = heading.orientation;
-        refs[index::PELVIS_ROTATION].ydot = heading.angular_velocity;
-        // Swing feet: Raibert footstep (eq. 15) and a 3-knot spline from the liftoff position.
-        let v_world = Vector2::new(v[0], v[1]);
         let v_yaw = Vector2::new(yaw_t[(0, 0)] * v[0] + yaw_t[(0, 1)] * v[1], yaw_t[(1, 0)] * v[0] + yaw_t[(1, 1)] * v[1]);
-        let k_i = comp.speed_integral_gain;
-        let lim = comp.speed_integral_limit;
-        let cmd_v = Vector2::new(cmd.vx, cmd.vy);
-        let ramping = self.filter.ramping();
-        for a in 0..2 {
-            // Anti-windup: while the filtered command ramps, the lag behind it is no steady error;
-            // integrated without a bound it overshot the speed at the ramp's end (toe spin-up at
-            // push-off). During ramps the correction is held within a fraction of the command.
-            let err = cmd_v[a] - v_yaw[a];
-            let bound = if ramping[a] { (comp.speed_integral_ramp_fraction * cmd_v[a].abs()).min(lim) } else { lim };
-            self.speed_correction[a] = (self.speed_correction[a] + k_i[a] * err * dt).clamp(-bound, bound);
-        }
-        let v_des = Vector2::new(cmd.vx, cmd.vy) + self.speed_correction;
-        let rs = &self.settings.references;
-        for side in [Side::Left, Side::Right] {
-            let k = side.index();
-            let obj = if side == Side::Left { index::LEFT_FOOT } else { index::RIGHT_FOOT };
-            let [lift, touch] = out.timing.swing(side);
-            let target = raibert_footstep(&v_world, yaw, &v_des, side, &rs.raibert);
-            if let Ok(traj) = SwingTrajectory::from_footstep(lift, touch, &self.liftoff[k], &target, v[0], side, &rs.swing, &rs.raibert) {
-                let s = traj.sample(t);
-                refs[obj].y = s.position;
-                refs[obj].ydot = s.velocity;
-                refs[obj].yddot = s.acceleration;
-            } else {
-                refs[obj].y = self.liftoff[k];
-            }
-            let span = (touch - lift).max(1e-3);
-            refs[obj].weight_scale = ramp(comp.swing_weight_ramp, (t - lift) / span);
-            refs[obj].gain_scale = ramp(comp.swing_gain_ramp, out.time_in_mode / span);
-            // Toe: keep the sole parallel to the ground.
-            let toe_obj = if side == Side::Left { index::LEFT_TOE } else { index::RIGHT_TOE };
-            let cp = &self.cassie.contacts[k];
-            let front = point_position(&self.data, cp[0].body, &cp[0].point);
-            let rear = point_position(&self.data, cp[1].body, &cp[1].point);
-            let toe_v = self.osc.objectives()[toe_obj].kind;
-            if let osc::ObjectiveKind::Joint { v_index } = toe_v {
-                refs[toe_obj].y.x = toe_target(q[v_index + 1], &rear, &front);
-            }
-        }
-        // Hip yaw: zero when going straight. To turn at ω, each foot lands yawed by +ω·T_s/2
-        // relative to the pelvis and the stance hip unwinds at −ω while the pelvis turns over it
-        // (a hip yaw of +δ yaws the foot by +δ, both legs); the authors hold zero.
-        let ts = self.settings.gait.stance_duration;
-        let omega = cmd.yaw_rate;
-        for side in [Side::Left, Side::Right] {
-            let obj = if side == Side::Left { index::LEFT_HIP_YAW } else { index::RIGHT_HIP_YAW };
-            let (y, yd) = if out.mode.in_contact(side) { (omega * (0.5 * ts - out.time_in_mode), -omega) } else { (0.5 * omega * ts, 0.0) };
-            refs[obj].y.x = y.clamp(-0.35, 0.35);
-            refs[obj].ydot.x = yd;
-        }
-
-        // Projection window.
-        let (alpha, impact_foot) = match comp.projection_window {
-            ProjectionWindow::Nominal => (out.blend.alpha, Some(out.blend.side.index())),
-            ProjectionWindow::Detected => {
-                if let Some(c) = contacts {
-                    for k in 0..2 {
-                        if c[k] && !self.contact_last[k] {
-                            self.touchdown_detected[k] = t;
-                        }
-                    }
-                    self.contact_last = c;
-                }
-                let k = if self.touchdown_detected[0] >= self.touchdown_detected[1] { 0 } else { 1 };
-                let td = self.touchdown_detected[k];
-                let a = if td.is_finite() && t >= td { alpha_at(t, td, &self.settings.gait.blend) } else { 0.0 };
-                (a, Some(k))
-            }
-        };
-        let alpha = if alpha.is_finite() { alpha.clamp(0.0, 1.0) } else { 0.0 };
-        Some((out.mode, alpha, impact_foot))
+        Some(Kinematics { quat, yaw, yaw_t, p_pelvis, feet, v_yaw })
     }
 
     /// Forgets the clock, filters and fallback state: the next step starts the gait anew.
     pub fn reset(&mut self) -> Result<(), ControllerError> {
-        self.fsm = Fsm::new(self.settings.gait).map_err(|e| ControllerError::Fsm(e.to_string()))?;
+        self.fsm = Fsm::new(fsm::GaitSettings { scheduled_durations: true, ..self.settings.gait }).map_err(|e| ControllerError::Fsm(e.to_string()))?;
+        self.fsm_started = false;
+        self.sequencer = Self::new_sequencer(&self.settings)?;
         self.filter = CommandFilter::new(self.settings.references.command).map_err(|e| ControllerError::Fsm(e.to_string()))?;
         self.osc.reset();
         self.t_start = None;

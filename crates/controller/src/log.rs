@@ -17,6 +17,7 @@ pub const OBJECTIVE_NAMES: [&str; index::COUNT] = [
     "right_toe",
     "hip_yaw_left",
     "hip_yaw_right",
+    "pelvis_stand",
 ];
 
 const SCHEMA: &str = r#"{
@@ -28,7 +29,9 @@ const SCHEMA: &str = r#"{
     "q": {"type": "array", "items": {"type": "number"}, "description": "configuration (23): pelvis pos, quat wxyz, 16 joints"},
     "v": {"type": "array", "items": {"type": "number"}, "description": "velocity (22): pelvis lin (world), ang (body), 16 rates"},
     "command": {"type": "array", "items": {"type": "number"}, "description": "filtered command vx, vy (m/s), yaw rate (rad/s)"},
-    "mode": {"type": "integer", "description": "0 LS, 1 LF, 2 RS, 3 RF"},
+    "mode": {"type": "integer", "description": "0 LS, 1 LF, 2 RS, 3 RF, 4 standing (double support)"},
+    "activity": {"type": "integer", "description": "0 standing, 1 starting, 2 running, 3 stopping, 4 settling"},
+    "ramp": {"type": "number", "description": "start ramp of the first strides, 0..1"},
     "alpha": {"type": "number", "description": "projection blend"},
     "impact_foot": {"type": "integer", "description": "0 left, 1 right, -1 none"},
     "u": {"type": "array", "items": {"type": "number"}, "description": "motor torques (N m), motor order"},
@@ -67,6 +70,8 @@ impl LogRecord for TickRecord {
             .f64s("v", &self.v)
             .f64s("command", &self.command)
             .u64("mode", u64::from(self.mode))
+            .u64("activity", u64::from(self.activity))
+            .f64("ramp", self.ramp)
             .f64("alpha", self.alpha)
             .i64("impact_foot", i64::from(self.impact_foot))
             .f64s("u", &self.u)

@@ -37,8 +37,12 @@ pub struct TickRecord {
     pub v: [f64; 22],
     /// Filtered command (vx, vy, yaw rate).
     pub command: [f64; 3],
-    /// Gait mode: 0 LS, 1 LF, 2 RS, 3 RF.
+    /// Mode of the objectives: 0 LS, 1 LF, 2 RS, 3 RF, 4 standing (double support).
     pub mode: u8,
+    /// Activity: 0 standing, 1 starting, 2 running, 3 stopping, 4 settling.
+    pub activity: u8,
+    /// Start ramp of the first strides ∈ [0, 1].
+    pub ramp: f64,
     /// Projection blend α.
     pub alpha: f64,
     /// Foot of the projection's impact: 0 left, 1 right, −1 none.
@@ -69,6 +73,8 @@ impl Default for TickRecord {
             v: [0.0; 22],
             command: [0.0; 3],
             mode: 0,
+            activity: 0,
+            ramp: 0.0,
             alpha: 0.0,
             impact_foot: -1,
             u: [0.0; 10],
@@ -116,7 +122,11 @@ impl TickRecord {
             self.v.copy_from_slice(v);
         }
         self.command = [cmd.vx, cmd.vy, cmd.yaw_rate];
-        self.mode = crate::mode_index(info.mode) as u8;
+        self.activity = info.activity as u8;
+        self.mode = match info.activity {
+            fsm::Activity::Standing | fsm::Activity::Starting => osc::cassie_objectives::mode::STAND as u8,
+            _ => crate::mode_index(info.mode) as u8,
+        };
         self.alpha = info.alpha;
         self.impact_foot = impact_foot.map_or(-1, |k| k as i8);
         self.u = *u;

@@ -80,6 +80,28 @@ impl Default for CompositionSettings {
     }
 }
 
+/// Standing: where the pelvis is held over the feet.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StandSettings {
+    /// Pelvis-origin height above the toe origins while standing (m). Default 0.90 (the `stand`
+    /// keyframe's 0.946 m pelvis over 0.044 m toe origins is 0.902).
+    pub height: f64,
+    /// Pelvis-origin target ahead of the feet's midpoint (m, yaw frame). Default 0.0.
+    pub x_offset: f64,
+    /// Lateral distance between the toe origins when a stop sets the feet down (m). Default 0.24.
+    pub width: f64,
+    /// Start running at the first tick (the gait from t = 0, no standing): for experiments that
+    /// predate standing. Default false.
+    pub start_running: bool,
+}
+
+impl Default for StandSettings {
+    fn default() -> Self {
+        StandSettings { height: 0.90, x_offset: 0.0, width: 0.24, start_running: false }
+    }
+}
+
 /// Every setting of the running controller.
 #[derive(Debug, Clone, PartialEq, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -94,6 +116,14 @@ pub struct ControllerSettings {
     pub objectives: BTreeMap<String, ObjectiveGains>,
     /// The composition.
     pub controller: CompositionSettings,
+    /// Standing, starting and stopping.
+    pub sequence: fsm::SequenceSettings,
+    /// Standing.
+    pub stand: StandSettings,
+    /// The speed-scheduled gait (`[[gait_schedule]]` rows, increasing speed). Empty: the fixed
+    /// `[gait]` durations, `[references.raibert]` gains, `controller.rest_length` and
+    /// `[references.swing]` height at every speed.
+    pub gait_schedule: Vec<fsm::GaitPoint>,
 }
 
 impl ControllerSettings {
@@ -115,6 +145,20 @@ impl ControllerSettings {
         self.gait.validate().map_err(|e| ControllerError::Setting(format!("gait: {e}")))?;
         self.references.validate().map_err(|e| ControllerError::Setting(format!("references: {e}")))?;
         self.osc.validate().map_err(|e| ControllerError::Setting(format!("osc: {e}")))?;
+        self.sequence.validate().map_err(|e| ControllerError::Setting(format!("sequence: {e}")))?;
+        if !self.gait_schedule.is_empty() {
+            fsm::GaitSchedule::new(&self.gait_schedule).map_err(|e| ControllerError::Setting(e.to_string()))?;
+        }
+        let st = &self.stand;
+        if !(st.height.is_finite() && st.height > 0.5 && st.height < 1.1) {
+            return Err(ControllerError::Setting("stand.height must be in (0.5, 1.1) m".into()));
+        }
+        if !(st.width.is_finite() && st.width > 0.1 && st.width < 0.5) {
+            return Err(ControllerError::Setting("stand.width must be in (0.1, 0.5) m".into()));
+        }
+        if !(st.x_offset.is_finite() && st.x_offset.abs() < 0.2) {
+            return Err(ControllerError::Setting("stand.x_offset must be within ±0.2 m".into()));
+        }
         let c = &self.controller;
         let finite = |x: f64| x.is_finite();
         if !(c.swing_weight_ramp.iter().chain(c.swing_gain_ramp.iter()).all(|x| finite(*x) && *x >= 0.0)) {

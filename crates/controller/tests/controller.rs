@@ -2,7 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use controller::{Controller, ControllerSettings, DEFAULT_SETTINGS};
-use fsm::{Command, Mode};
+use fsm::{Activity, Command, Mode};
 use osc::QpStatus;
 
 #[global_allocator]
@@ -43,19 +43,87 @@ fn shipped_settings_load_and_bad_settings_are_named() {
 }
 
 #[test]
-fn gait_starts_in_left_stance_and_cycles() {
+fn controller_stands_then_runs_on_request_with_ramped_first_flights() {
     let mut c = Controller::shipped().expect("controller");
     let (q, v) = stand();
-    let mut modes = Vec::new();
-    for k in 0..900 {
-        let (u, info) = c.step(k as f64 * 1e-3, &q, &v, Command::default(), None);
+    let mut seen = Vec::new();
+    let mut flights = Vec::new();
+    let mut flight_start = 0.0;
+    for k in 0..1800 {
+        let t = k as f64 * 1e-3;
+        if k == 200 {
+            c.request(fsm::GaitRequest::Run);
+        }
+        let (u, info) = c.step(t, &q, &v, Command::default(), None);
         assert!(info.status.is_usable(), "tick {k}: {:?}", info.status);
         assert!(u.iter().all(|x| x.is_finite()));
-        if modes.last() != Some(&info.mode) {
-            modes.push(info.mode);
+        if k < 200 {
+            assert_eq!(info.activity, Activity::Standing, "tick {k}");
+            assert_eq!(c.record().mode, 4, "standing is the double-support mode");
+        }
+        let key = (info.activity, info.mode);
+        if seen.last() != Some(&key) {
+            if matches!(seen.last(), Some((Activity::Running, m)) if !m.is_stance()) {
+                flights.push(t - flight_start);
+            }
+            if info.activity == Activity::Running && !info.mode.is_stance() {
+                flight_start = t;
+            }
+            seen.push(key);
         }
     }
-    assert_eq!(modes, vec![Mode::LeftStance, Mode::LeftFlight, Mode::RightStance, Mode::RightFlight, Mode::LeftStance]);
+    // Standing, the 0.3 s weight shift, then the gait from left stance.
+    assert_eq!(&seen[..4], &[
+        (Activity::Standing, Mode::LeftStance),
+        (Activity::Starting, Mode::LeftStance),
+        (Activity::Running, Mode::LeftStance),
+        (Activity::Running, Mode::LeftFlight)
+    ]);
+    // The first flights ramp up from 0.03 s toward the gait's 0.10 s (6 steps), never shrinking.
+    assert!((flights[0] - 0.03).abs() < 1.5e-3, "{flights:?}");
+    assert!(flights.windows(2).all(|w| w[1] >= w[0] - 1e-9), "{flights:?}");
+    assert!(flights.len() >= 3 && flights[2] > flights[0] + 0.01, "{flights:?}");
+}
+
+#[test]
+fn stand_request_stops_and_settles_back_to_standing() {
+    // Open loop on the stand pose (the state does not move), so speed is 0 and contacts as sensed.
+    let mut c = Controller::shipped().expect("controller");
+    let (q, v) = stand();
+    c.request(fsm::GaitRequest::Run);
+    let mut acts = Vec::new();
+    for k in 0..6000 {
+        if k == 1500 {
+            c.request(fsm::GaitRequest::Stand);
+        }
+        let (_, info) = c.step(k as f64 * 1e-3, &q, &v, Command::default(), Some([true, true]));
+        assert!(info.status.is_usable(), "tick {k}: {:?}", info.status);
+        if acts.last() != Some(&info.activity) {
+            acts.push(info.activity);
+        }
+    }
+    assert_eq!(acts, vec![Activity::Starting, Activity::Running, Activity::Stopping, Activity::Settling, Activity::Standing]);
+}
+
+#[test]
+fn a_velocity_command_starts_running_and_a_stand_request_needs_it_back_at_zero() {
+    let mut c = Controller::shipped().expect("controller");
+    let (q, v) = stand();
+    let go = Command { vx: 0.5, vy: 0.0, yaw_rate: 0.0 };
+    let (_, info) = c.step(0.0, &q, &v, Command::default(), None);
+    assert_eq!(info.activity, Activity::Standing);
+    let (_, info) = c.step(0.001, &q, &v, go, None);
+    assert_eq!(info.activity, Activity::Starting);
+    // Standing again on request while the stick is still held: it stays standing until the
+    // command has been zero once.
+    c.request(fsm::GaitRequest::Stand);
+    let (_, info) = c.step(0.002, &q, &v, go, None);
+    assert_eq!(info.activity, Activity::Standing);
+    let (_, info) = c.step(0.003, &q, &v, go, None);
+    assert_eq!(info.activity, Activity::Standing);
+    c.step(0.004, &q, &v, Command::default(), None);
+    let (_, info) = c.step(0.005, &q, &v, go, None);
+    assert_eq!(info.activity, Activity::Starting);
 }
 
 #[test]
@@ -83,6 +151,7 @@ fn nan_state_falls_back_and_recovers() {
 fn a_tick_allocates_only_inside_clarabel() {
     let mut c = Controller::shipped().expect("controller");
     let (q, v) = stand();
+    c.request(fsm::GaitRequest::Run);
     // Warm up through every mode: each mode's solver allocates on its first solve.
     for k in 0..900 {
         c.step(k as f64 * 1e-3, &q, &v, Command { vx: 0.5, vy: 0.0, yaw_rate: 0.1 }, Some([true, false]));

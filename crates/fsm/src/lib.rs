@@ -39,6 +39,8 @@ mod clock;
 mod error;
 mod mode;
 pub mod references;
+mod schedule;
+mod sequence;
 mod settings;
 
 pub use blend::{alpha_at, sigmoid};
@@ -50,4 +52,6 @@ pub use references::{
     SlipSettings, SlipTargetKind, SwingEndCondition, SwingSample, SwingSettings, SwingTrajectory, clamp_footstep, raibert_footstep,
     slip_length_target, slip_pelvis_target, toe_target, yaw_of,
 };
+pub use schedule::{GaitPoint, GaitSchedule, MAX_SCHEDULE_ROWS};
+pub use sequence::{Activity, GaitRequest, SequenceOutput, SequenceSettings, Sequencer};
 pub use settings::{BlendSettings, BlendShape, FsmSettings, GaitSettings, TouchdownSettings};

@@ -26,17 +26,29 @@ pub mod index {
     pub const LEFT_HIP_YAW: usize = 7;
     /// Right hip yaw joint.
     pub const RIGHT_HIP_YAW: usize = 8;
+    /// Pelvis origin minus left toe origin, all three axes, while standing.
+    pub const PELVIS_STAND: usize = 9;
     /// Number of objectives.
-    pub const COUNT: usize = 9;
+    pub const COUNT: usize = 10;
 }
 
-const LS: usize = 0;
-const LF: usize = 1;
-const RS: usize = 2;
-const RF: usize = 3;
+/// Mode indices of [`crate::OscInput::mode`] for these objectives.
+pub mod mode {
+    /// Left stance.
+    pub const LS: usize = 0;
+    /// Flight after left stance.
+    pub const LF: usize = 1;
+    /// Right stance.
+    pub const RS: usize = 2;
+    /// Flight after right stance.
+    pub const RF: usize = 3;
+    /// Standing in double support.
+    pub const STAND: usize = 4;
+}
+use mode::{LF, LS, RF, RS, STAND};
 
-fn mask(modes: &[usize]) -> [bool; 4] {
-    let mut m = [false; 4];
+fn mask(modes: &[usize]) -> crate::objective::ModeMask {
+    let mut m = [false; crate::objective::MODE_COUNT];
     for &k in modes {
         m[k] = true;
     }
@@ -44,7 +56,9 @@ fn mask(modes: &[usize]) -> [bool; 4] {
 }
 
 /// The running objectives with the authors' gains (W, Kp, Kd per axis, yaw frame), all flagged
-/// for the projection as in the authors' running main. Order: see [`index`].
+/// for the projection as in the authors' running main, and the standing ones (mode
+/// [`mode::STAND`]: the pelvis held in all three axes over the feet, its orientation and the hip
+/// yaws). Order: see [`index`].
 pub fn running_objectives(cassie: &Cassie) -> Result<Vec<TrackingObjective>, OscError> {
     let model = &cassie.model;
     let body = |n: &str| model.body_index(n).ok_or_else(|| OscError::Objective { name: n.to_string(), reason: "no such body".into() });
@@ -70,7 +84,7 @@ pub fn running_objectives(cassie: &Cassie) -> Result<Vec<TrackingObjective>, Osc
             v(150.0, 200.0, 0.0),
             v(10.0, 10.0, 5.0),
             v(10.0, 5.0, 1.0),
-            mask(&[LS, LF, RS, RF]),
+            mask(&[LS, LF, RS, RF, STAND]),
         ),
         obj("left_foot", rel(toe_l, pelvis), foot_kp, foot_kd, foot_w, mask(&[RS, LF, RF])),
         obj("right_foot", rel(toe_r, pelvis), foot_kp, foot_kd, foot_w, mask(&[LS, LF, RF])),
@@ -96,7 +110,7 @@ pub fn running_objectives(cassie: &Cassie) -> Result<Vec<TrackingObjective>, Osc
             v(100.0, 0.0, 0.0),
             v(7.0, 0.0, 0.0),
             v(2.5, 0.0, 0.0),
-            mask(&[LS, LF, RS, RF]),
+            mask(&[LS, LF, RS, RF, STAND]),
         ),
         obj(
             "hip_yaw_right",
@@ -104,8 +118,10 @@ pub fn running_objectives(cassie: &Cassie) -> Result<Vec<TrackingObjective>, Osc
             v(100.0, 0.0, 0.0),
             v(7.0, 0.0, 0.0),
             v(2.5, 0.0, 0.0),
-            mask(&[LS, LF, RS, RF]),
+            mask(&[LS, LF, RS, RF, STAND]),
         ),
+        // Standing: critically damped-ish PD on all three axes (ζ ≈ 1 at ω = 7–10 rad/s).
+        obj("pelvis_stand", rel(pelvis, toe_l), v(50.0, 50.0, 100.0), v(14.0, 14.0, 20.0), v(10.0, 10.0, 10.0), mask(&[STAND])),
     ])
 }
 

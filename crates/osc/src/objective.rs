@@ -52,8 +52,12 @@ impl ObjectiveKind {
     }
 }
 
-/// Which FSM modes an objective is active in: [left stance, left flight, right stance, right flight].
-pub type ModeMask = [bool; 4];
+/// Which modes an objective is active in: [left stance, left flight, right stance, right flight,
+/// standing (double support)]. The mode index of [`crate::OscInput::mode`].
+pub type ModeMask = [bool; 5];
+
+/// Number of modes in a [`ModeMask`].
+pub const MODE_COUNT: usize = 5;
 
 /// A tracking objective with its gains. Per-axis values use the first `dim` entries.
 #[derive(Debug, Clone, PartialEq)]

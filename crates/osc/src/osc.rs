@@ -32,8 +32,8 @@ pub struct OscInput<'a> {
     pub q: &'a [f64],
     /// Velocity (dim 22).
     pub v: &'a [f64],
-    /// FSM mode index into the objectives' [`ModeMask`](crate::objective::ModeMask): 0 LS, 1 LF,
-    /// 2 RS, 3 RF.
+    /// Mode index into the objectives' [`ModeMask`](crate::objective::ModeMask): 0 LS, 1 LF,
+    /// 2 RS, 3 RF, 4 standing (an index ≥ 5 activates nothing).
     pub mode: usize,
     /// Feet that carry contact forces.
     pub stance: Stance,
@@ -295,7 +295,7 @@ impl Osc {
 
     fn solve_tick(&mut self, cassie: &Cassie, data: &mut Data, input: &OscInput<'_>) -> (QpStatus, u32) {
         let model = &cassie.model;
-        if input.references.len() != self.objectives.len() || input.mode > 3 || !(0.0..=1.0).contains(&input.alpha) {
+        if input.references.len() != self.objectives.len() || input.mode >= crate::objective::MODE_COUNT || !(0.0..=1.0).contains(&input.alpha) {
             return (QpStatus::NanInput, 0);
         }
         if compute_all_terms(model, data, input.q, input.v).is_err() || passive_forces(model, data, input.q, input.v).is_err() {
@@ -426,7 +426,7 @@ impl Osc {
     ) -> Result<(), dynamics::StateError> {
         for (i, obj) in self.objectives.iter().enumerate() {
             let rep = &mut self.reports[i];
-            rep.active = obj.active[input.mode];
+            rep.active = obj.active.get(input.mode).copied().unwrap_or(false);
             if !rep.active {
                 continue;
             }

@@ -13,6 +13,7 @@ use crate::errors::{ModelError, SettingsError, vec_of};
 pub struct Controller {
     inner: controller::Controller,
     log: Option<mcap_log::Logger<TickRecord>>,
+    last_rejection: Option<String>,
 }
 
 fn status_name(s: osc::QpStatus) -> &'static str {
@@ -42,7 +43,7 @@ impl Controller {
         .map_err(|e| SettingsError::new_err(e.to_string()))?;
         let cassie = Cassie::shipped().map_err(|e| ModelError::new_err(e.to_string()))?;
         let inner = controller::Controller::new(cassie, s).map_err(|e| SettingsError::new_err(e.to_string()))?;
-        Ok(Controller { inner, log: None })
+        Ok(Controller { inner, log: None, last_rejection: None })
     }
 
     /// The shipped default settings (TOML text).
@@ -83,7 +84,8 @@ impl Controller {
         let q = vec_of("q", &q, 23)?;
         let v = vec_of("v", &v, 22)?;
         let cmd = fsm::Command { vx: command.0, vy: command.1, yaw_rate: command.2 };
-        let (u, _) = self.inner.step(t, &q, &v, cmd, contacts.map(|(l, r)| [l, r]));
+        let (u, info) = self.inner.step(t, &q, &v, cmd, contacts.map(|(l, r)| [l, r]));
+        self.last_rejection = info.command_rejection.map(|r| r.to_string());
         if let Some(log) = &self.log {
             let t_ns = if t.is_finite() && t >= 0.0 { (t * 1e9) as u64 } else { 0 };
             log.log(t_ns, self.inner.record());
@@ -162,6 +164,30 @@ impl Controller {
         .map_or("nan_input", |s| status_name(*s))
     }
 
+    /// Ask the controller to run: from standing it shifts its weight, then starts the gait
+    /// (takes effect at the next step).
+    fn request_run(&mut self) {
+        self.inner.request(fsm::GaitRequest::Run);
+    }
+
+    /// Ask the controller to stop running and stand (from any speed).
+    fn request_stand(&mut self) {
+        self.inner.request(fsm::GaitRequest::Stand);
+    }
+
+    /// What the robot is doing: "standing", "starting", "running", "stopping" or "settling".
+    #[getter]
+    fn activity(&self) -> &'static str {
+        self.inner.activity().as_str()
+    }
+
+    /// Why the last step's velocity command was refused (None: accepted). A refused command is
+    /// not used: the gait goes on toward the last accepted one.
+    #[getter]
+    fn command_rejection(&self) -> Option<String> {
+        self.last_rejection.clone()
+    }
+
     /// Starts the gait anew at the next step.
     fn reset(&mut self) -> PyResult<()> {
         self.inner.reset().map_err(|e| SettingsError::new_err(e.to_string()))
@@ -175,6 +201,8 @@ fn record_dict<'py>(py: Python<'py>, r: &TickRecord, osc: &osc::Osc) -> PyResult
     d.set_item("v", PyArray1::from_slice(py, &r.v))?;
     d.set_item("command", PyArray1::from_slice(py, &r.command))?;
     d.set_item("mode", r.mode)?;
+    d.set_item("activity", r.activity)?;
+    d.set_item("ramp", r.ramp)?;
     d.set_item("alpha", r.alpha)?;
     d.set_item("impact_foot", r.impact_foot)?;
     d.set_item("u", PyArray1::from_slice(py, &r.u))?;

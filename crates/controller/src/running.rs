@@ -1,0 +1,148 @@
+//! The running gait's references (paper §III–IV): SLIP pelvis target, Raibert footsteps and
+//! swing splines, heading, toes and hip yaws, on the gait clock with the speed schedule and the
+//! start ramp; and the projection window.
+
+use fsm::{Command, GaitInput, Mode, SequenceOutput, Side, SwingTrajectory, alpha_at, raibert_footstep, toe_target};
+use nalgebra::{Vector2, Vector3};
+use osc::cassie_objectives::{index, mode as osc_mode};
+use osc::{Reference, Stance};
+
+use crate::{Controller, Kinematics, Plan, ProjectionWindow, mode_index, ramp};
+
+impl Controller {
+    /// The running plan: the gait clock at `t`, fed this tick's scheduled durations, SLIP state
+    /// and sensed contacts, then every objective's reference.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn running_plan(
+        &mut self,
+        t: f64,
+        dt: f64,
+        q: &[f64],
+        v: &[f64],
+        k: &Kinematics,
+        cmd: &Command,
+        contacts: Option<[bool; 2]>,
+        seq: &SequenceOutput,
+    ) -> Option<Plan> {
+        let gp = self.gait_point(cmd.vx, seq.ramp);
+        let mode_now = self.fsm.last_output().map_or(Mode::LeftStance, |o| o.mode);
+        let stance_side = mode_now.stance_side().unwrap_or(mode_now.last_stance_side());
+        let c = &self.cassie.contacts[stance_side.index()];
+        let ground = 0.5
+            * (dynamics::point_position(&self.data, c[0].body, &c[0].point).z + dynamics::point_position(&self.data, c[1].body, &c[1].point).z);
+        let gait_in = GaitInput {
+            pelvis_height: k.p_pelvis.z - ground,
+            pelvis_vertical_velocity: v[2],
+            stance_duration: gp.stance_duration,
+            flight_duration: gp.flight_duration,
+            contact: contacts,
+        };
+        let out = self.fsm.update(t, &gait_in).ok()?;
+
+        // Latch each foot's position relative to the pelvis during its own stance.
+        for side in [Side::Left, Side::Right] {
+            let i = side.index();
+            if out.mode.in_contact(side) || !self.latched[i] {
+                self.liftoff[i] = k.yaw_t * (k.feet[i] - k.p_pelvis);
+                self.latched[i] = true;
+            }
+        }
+        let refs = &mut self.references;
+        for r in refs.iter_mut() {
+            *r = Reference::default();
+        }
+        let comp = &self.settings.controller;
+        // SLIP-inspired pelvis target relative to the stance toe (eq. 13 with a constant L).
+        refs[index::PELVIS_LEFT_STANCE].y = Vector3::new(0.0, -comp.pelvis_lateral_offset, gp.rest_length);
+        refs[index::PELVIS_RIGHT_STANCE].y = Vector3::new(0.0, comp.pelvis_lateral_offset, gp.rest_length);
+        // Heading: roll and pitch level, yaw turning at the commanded rate.
+        let heading = self.heading.target(&k.quat, cmd.yaw_rate).ok()?;
+        refs[index::PELVIS_ROTATION].orientation = heading.orientation;
+        refs[index::PELVIS_ROTATION].ydot = heading.angular_velocity;
+        // Swing feet: Raibert footstep (eq. 15) and a 3-knot spline from the liftoff position.
+        let v_world = Vector2::new(v[0], v[1]);
+        let k_i = comp.speed_integral_gain;
+        let lim = comp.speed_integral_limit;
+        let cmd_v = Vector2::new(cmd.vx, cmd.vy);
+        let ramping = self.filter.ramping();
+        for a in 0..2 {
+            // Anti-windup: while the filtered command ramps, the lag behind it is no steady error;
+            // integrated without a bound it overshot the speed at the ramp's end (toe spin-up at
+            // push-off). During ramps the correction is held within a fraction of the command.
+            let err = cmd_v[a] - k.v_yaw[a];
+            let bound = if ramping[a] { (comp.speed_integral_ramp_fraction * cmd_v[a].abs()).min(lim) } else { lim };
+            self.speed_correction[a] = (self.speed_correction[a] + k_i[a] * err * dt).clamp(-bound, bound);
+        }
+        let v_des = cmd_v + self.speed_correction;
+        let mut rs = self.settings.references;
+        rs.raibert.gains = gp.raibert_gains;
+        rs.raibert.stance_duration = gp.stance_duration;
+        rs.swing.mid_height = gp.swing_height;
+        // The footstep's height below the pelvis follows the pelvis target (schedule, ramp).
+        rs.raibert.z -= gp.rest_length - comp.rest_length;
+        for side in [Side::Left, Side::Right] {
+            let i = side.index();
+            let obj = if side == Side::Left { index::LEFT_FOOT } else { index::RIGHT_FOOT };
+            let [lift, touch] = out.timing.swing(side);
+            let target = raibert_footstep(&v_world, k.yaw, &v_des, side, &rs.raibert);
+            if let Ok(traj) = SwingTrajectory::from_footstep(lift, touch, &self.liftoff[i], &target, v[0], side, &rs.swing, &rs.raibert) {
+                let s = traj.sample(t);
+                refs[obj].y = s.position;
+                refs[obj].ydot = s.velocity;
+                refs[obj].yddot = s.acceleration;
+            } else {
+                refs[obj].y = self.liftoff[i];
+            }
+            let span = (touch - lift).max(1e-3);
+            refs[obj].weight_scale = ramp(comp.swing_weight_ramp, (t - lift) / span);
+            refs[obj].gain_scale = ramp(comp.swing_gain_ramp, out.time_in_mode / span);
+            // Toe: keep the sole parallel to the ground.
+            let toe_obj = if side == Side::Left { index::LEFT_TOE } else { index::RIGHT_TOE };
+            let cp = &self.cassie.contacts[i];
+            let front = dynamics::point_position(&self.data, cp[0].body, &cp[0].point);
+            let rear = dynamics::point_position(&self.data, cp[1].body, &cp[1].point);
+            if let osc::ObjectiveKind::Joint { v_index } = self.osc.objectives()[toe_obj].kind {
+                refs[toe_obj].y.x = toe_target(q[v_index + 1], &rear, &front);
+            }
+        }
+        // Hip yaw: zero when going straight. To turn at ω, each foot lands yawed by +ω·T_s/2
+        // relative to the pelvis and the stance hip unwinds at −ω while the pelvis turns over it
+        // (a hip yaw of +δ yaws the foot by +δ, both legs); the authors hold zero.
+        let ts = gp.stance_duration;
+        let omega = cmd.yaw_rate;
+        for side in [Side::Left, Side::Right] {
+            let obj = if side == Side::Left { index::LEFT_HIP_YAW } else { index::RIGHT_HIP_YAW };
+            let (y, yd) = if out.mode.in_contact(side) { (omega * (0.5 * ts - out.time_in_mode), -omega) } else { (0.5 * omega * ts, 0.0) };
+            refs[obj].y.x = y.clamp(-0.35, 0.35);
+            refs[obj].ydot.x = yd;
+        }
+
+        // Projection window: on the clock's touchdowns (the actual one once sensed, with the
+        // touchdown rules on) or on the contact sensing's.
+        let (alpha, impact_foot) = match comp.projection_window {
+            ProjectionWindow::Nominal => (out.blend.alpha, Some(out.blend.side.index())),
+            ProjectionWindow::Detected => {
+                if let Some(c) = contacts {
+                    for i in 0..2 {
+                        if c[i] && !self.contact_last[i] {
+                            self.touchdown_detected[i] = t;
+                        }
+                    }
+                    self.contact_last = c;
+                }
+                let i = if self.touchdown_detected[0] >= self.touchdown_detected[1] { 0 } else { 1 };
+                let td = self.touchdown_detected[i];
+                let a = if td.is_finite() && t >= td { alpha_at(t, td, &self.settings.gait.blend) } else { 0.0 };
+                (a, Some(i))
+            }
+        };
+        let alpha = if alpha.is_finite() { alpha.clamp(0.0, 1.0) } else { 0.0 };
+        let stance = match out.mode {
+            Mode::LeftStance => Stance::Left,
+            Mode::RightStance => Stance::Right,
+            _ => Stance::Flight,
+        };
+        debug_assert!(mode_index(out.mode) < osc_mode::STAND);
+        Some(Plan { mode: out.mode, osc_mode: mode_index(out.mode), stance, alpha, impact_foot })
+    }
+}

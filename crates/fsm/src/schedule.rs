@@ -1,0 +1,116 @@
+//! The speed-scheduled gait: stance and flight durations, Raibert gains, pelvis height and swing
+//! apex as functions of the commanded sagittal speed, by linear interpolation in a table.
+
+use serde::Deserialize;
+
+use crate::error::{FsmError, positive};
+
+/// Most rows a [`GaitSchedule`] holds (fixed, so evaluating it never allocates).
+pub const MAX_SCHEDULE_ROWS: usize = 12;
+
+/// One row of the gait table: the gait's values at one commanded speed.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaitPoint {
+    /// Commanded sagittal speed of this row (m/s).
+    pub speed: f64,
+    /// Nominal stance duration (s).
+    pub stance_duration: f64,
+    /// Nominal flight duration (s).
+    pub flight_duration: f64,
+    /// Raibert gains (k_v on the speed error, k_p on the speed) as in
+    /// [`crate::RaibertSettings::gains`].
+    pub raibert_gains: [f64; 2],
+    /// Pelvis height target above the stance toe (m): the SLIP rest length.
+    pub rest_length: f64,
+    /// Lift of the swing spline's mid knot (m), as [`crate::SwingSettings::mid_height`].
+    pub swing_height: f64,
+}
+
+impl GaitPoint {
+    fn lerp(&self, other: &GaitPoint, s: f64) -> GaitPoint {
+        let l = |a: f64, b: f64| a + (b - a) * s;
+        GaitPoint {
+            speed: l(self.speed, other.speed),
+            stance_duration: l(self.stance_duration, other.stance_duration),
+            flight_duration: l(self.flight_duration, other.flight_duration),
+            raibert_gains: [l(self.raibert_gains[0], other.raibert_gains[0]), l(self.raibert_gains[1], other.raibert_gains[1])],
+            rest_length: l(self.rest_length, other.rest_length),
+            swing_height: l(self.swing_height, other.swing_height),
+        }
+    }
+
+    fn validate(&self) -> Result<(), FsmError> {
+        if !self.speed.is_finite() {
+            return Err(FsmError::InvalidSetting { field: "gait_schedule.speed", reason: "must be finite" });
+        }
+        positive(self.stance_duration, "gait_schedule.stance_duration")?;
+        positive(self.flight_duration, "gait_schedule.flight_duration")?;
+        positive(self.rest_length, "gait_schedule.rest_length")?;
+        if !(self.swing_height.is_finite() && self.swing_height >= 0.0) {
+            return Err(FsmError::InvalidSetting { field: "gait_schedule.swing_height", reason: "must be finite and >= 0" });
+        }
+        if !self.raibert_gains.iter().all(|g| g.is_finite() && *g >= 0.0) {
+            return Err(FsmError::InvalidSetting { field: "gait_schedule.raibert_gains", reason: "must be finite and >= 0" });
+        }
+        if self.rest_length > 1.1 || self.stance_duration > 1.0 || self.flight_duration > 0.3 {
+            return Err(FsmError::InvalidSetting {
+                field: "gait_schedule",
+                reason: "rest_length <= 1.1 m, stance_duration <= 1 s and flight_duration <= 0.3 s",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The gait table, rows in increasing speed. Below the first row and above the last the end
+/// rows hold (no extrapolation). Negative commands use |speed|.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GaitSchedule {
+    rows: [GaitPoint; MAX_SCHEDULE_ROWS],
+    len: usize,
+}
+
+impl GaitSchedule {
+    /// A table from `rows` (1 to [`MAX_SCHEDULE_ROWS`], speeds strictly increasing).
+    ///
+    /// # Errors
+    /// [`FsmError::InvalidSetting`] naming what is wrong.
+    pub fn new(rows: &[GaitPoint]) -> Result<Self, FsmError> {
+        if rows.is_empty() || rows.len() > MAX_SCHEDULE_ROWS {
+            return Err(FsmError::InvalidSetting { field: "gait_schedule", reason: "must have 1 to 12 rows" });
+        }
+        for r in rows {
+            r.validate()?;
+        }
+        if rows.windows(2).any(|w| w[1].speed <= w[0].speed) {
+            return Err(FsmError::InvalidSetting { field: "gait_schedule.speed", reason: "rows must be in strictly increasing speed" });
+        }
+        let mut table = [rows[0]; MAX_SCHEDULE_ROWS];
+        table[..rows.len()].copy_from_slice(rows);
+        Ok(Self { rows: table, len: rows.len() })
+    }
+
+    /// The rows.
+    #[must_use]
+    pub fn rows(&self) -> &[GaitPoint] {
+        &self.rows[..self.len]
+    }
+
+    /// The gait at commanded sagittal speed `speed` (m/s): linear between the two rows around
+    /// |speed|, the end rows beyond them. A non-finite speed gives the first row.
+    #[must_use]
+    pub fn at(&self, speed: f64) -> GaitPoint {
+        let rows = self.rows();
+        let v = if speed.is_finite() { speed.abs() } else { rows[0].speed };
+        if v <= rows[0].speed {
+            return GaitPoint { speed: v, ..rows[0] };
+        }
+        for w in rows.windows(2) {
+            if v <= w[1].speed {
+                return w[0].lerp(&w[1], (v - w[0].speed) / (w[1].speed - w[0].speed));
+            }
+        }
+        GaitPoint { speed: v, ..rows[self.len - 1] }
+    }
+}

@@ -1,0 +1,33 @@
+//! The speed-scheduled gait table: interpolation, ends, validation.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use fsm::{GaitPoint, GaitSchedule};
+
+fn row(speed: f64, ts: f64, tf: f64, l0: f64) -> GaitPoint {
+    GaitPoint { speed, stance_duration: ts, flight_duration: tf, raibert_gains: [0.3, 0.6], rest_length: l0, swing_height: 0.1 }
+}
+
+#[test]
+fn interpolates_linearly_between_rows_and_holds_the_ends() {
+    let s = GaitSchedule::new(&[row(0.0, 0.30, 0.08, 0.85), row(2.0, 0.22, 0.10, 0.88), row(3.0, 0.20, 0.11, 0.90)]).unwrap();
+    let p = s.at(1.0);
+    assert!((p.stance_duration - 0.26).abs() < 1e-12 && (p.flight_duration - 0.09).abs() < 1e-12 && (p.rest_length - 0.865).abs() < 1e-12);
+    let p = s.at(2.5);
+    assert!((p.stance_duration - 0.21).abs() < 1e-12 && (p.flight_duration - 0.105).abs() < 1e-12);
+    // Beyond the table: the end rows; negative speeds use |v|; NaN gives the first row.
+    assert_eq!(s.at(5.0).stance_duration, 0.20);
+    assert_eq!(s.at(-1.0).stance_duration, s.at(1.0).stance_duration);
+    assert_eq!(s.at(f64::NAN).stance_duration, 0.30);
+    assert_eq!(s.rows().len(), 3);
+}
+
+#[test]
+fn bad_tables_are_named() {
+    let err = |rows: &[GaitPoint]| GaitSchedule::new(rows).unwrap_err().to_string();
+    assert!(err(&[]).contains("rows"));
+    assert!(err(&[row(1.0, 0.3, 0.1, 0.85), row(0.5, 0.3, 0.1, 0.85)]).contains("increasing"));
+    assert!(err(&[row(0.0, -0.3, 0.1, 0.85)]).contains("stance_duration"));
+    assert!(err(&[row(0.0, 0.3, 0.5, 0.85)]).contains("flight_duration"));
+    assert!(err(&[GaitPoint { swing_height: f64::NAN, ..row(0.0, 0.3, 0.1, 0.85) }]).contains("swing_height"));
+    assert!(err(&vec![row(0.0, 0.3, 0.1, 0.85); 13]).contains("rows"));
+}
