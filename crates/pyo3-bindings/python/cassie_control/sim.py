@@ -104,6 +104,31 @@ def apply_actuation(d: mujoco.MjData, mm: ModelMap, actuation: Actuation) -> Non
     d.ctrl[mm.act] = mm.ctrl_of(actuation.torque(d.qvel[mm.motor_dof]))
 
 
+def _strides_with_flight(air, left_down, t_from: float, min_flight: float = 0.05) -> tuple[int, int]:
+    """Strides (left touchdown to left touchdown, a touchdown = contact after >= 30 ms without)
+    that start after ``t_from`` s, and how many of them hold a both-feet-off interval of at
+    least ``min_flight`` s."""
+    air = np.asarray(air, dtype=bool)
+    down = np.asarray(left_down, dtype=bool)
+    gap = int(round(0.03 / CONTROL_DT))
+    touchdowns = []
+    off = 0
+    for i, c in enumerate(down):
+        if c and off >= gap:
+            touchdowns.append(i)
+        off = 0 if c else off + 1
+    touchdowns = [i for i in touchdowns if i * CONTROL_DT >= t_from]
+    n = with_flight = 0
+    for a, b in zip(touchdowns, touchdowns[1:]):
+        n += 1
+        best = run = 0
+        for x in air[a:b]:
+            run = run + 1 if x else 0
+            best = max(best, run)
+        with_flight += best * CONTROL_DT >= min_flight
+    return n, with_flight
+
+
 def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, yaw_rate: float = 0.0,
              projection: bool | None = None, settings: str | None = None, model: str | Path | mujoco.MjModel | None = None,
              joint_map: dict | None = None, on_tick: Callable | None = None,
@@ -111,7 +136,7 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
              perturb: Callable[[mujoco.MjModel, mujoco.MjData, float], None] | None = None,
              stop_on_fall: bool = True, log: str | Path | None = None,
              observer: Callable | None = None, controller_time_offset: float | Callable[[float], float] = 0.0,
-             realism: Realism | None = None, start_height: float | None = None) -> Result:
+             realism: Realism | None = None, start_height: float | None = None, stand: float = 1.0) -> Result:
     """Runs Cassie for ``duration`` s at the command (speed, lateral m/s, yaw rate rad/s).
 
     ``projection``: force the impact-invariant projection on or off (None: as in the settings).
@@ -137,6 +162,9 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
     model's joints, actuators, bodies, geoms, site and sensors (``modelmap``). ``keyframe``: the
     start (None: ``stand``, else the model's first keyframe, else a standing pose from our
     kinematics); ``start_height``: the pelvis height to start at (m).
+    ``stand``: the controller stands (double support) for this long (s), then is asked to run
+    and gets the command; ``warmup`` counts from then. A negative value never asks it to run
+    (it stands the whole time, the command held at zero).
     """
     realism = (realism or Realism.hardware())
     m = model if isinstance(model, mujoco.MjModel) else mujoco.MjModel.from_xml_path(str(model or model_path("mjcf")))
@@ -168,6 +196,7 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
     xs: list[tuple[float, float, float]] = []
     ts: list[float] = []
     air = []  # per tick: both feet off the ground
+    left_down = []  # per tick: the left foot on the ground
     failures = 0
     wall0 = time.perf_counter()
     u = np.zeros(10)
@@ -176,15 +205,20 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
             observer.bind(mm, encoders)
         observer.start(m, d)
     k = 0
+    run_at = stand if stand >= 0 else math.inf
+    measure_from = run_at + warmup
+    command = (speed, lateral, yaw_rate)
     for k in range(n_ticks):
         t = k * CONTROL_DT
+        if abs(t - run_at) < 0.5 * CONTROL_DT:
+            ctrl.request_run()
         jm.state(d, q, v)
         feet, other = sensor.read(d)
         q_enc[:] = q
         if encoders is not None:
             encoders.quantise(q_enc[7:])
         q_c, v_c = (q_enc, v) if observer is None else observer.observe(m, d, t, q_enc, v)
-        u = ctrl.step(t + (controller_time_offset(t) if callable(controller_time_offset) else controller_time_offset), q_c, v_c, (speed, lateral, yaw_rate), contacts=(feet[0], feet[1]))
+        u = ctrl.step(t + (controller_time_offset(t) if callable(controller_time_offset) else controller_time_offset), q_c, v_c, command if t >= run_at - 0.5 * CONTROL_DT else (0.0, 0.0, 0.0), contacts=(feet[0], feet[1]))
         if ctrl.last_status() not in ("solved", "almost_solved"):
             failures += 1
         actuation.command(u)
@@ -205,7 +239,7 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
             fall_reason = _fall_reason(m, d, jm, sensor)
             if stop_on_fall:
                 break
-        if t >= warmup:
+        if t >= measure_from:
             # Pelvis velocity in its heading (yaw) frame, and the yaw rate (world z).
             w, x, y, z = d.qpos[jm.base_q + 3:jm.base_q + 7]
             yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
@@ -214,6 +248,7 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
             xs.append((c * vw[0] + s_ * vw[1], -s_ * vw[0] + c * vw[1], d.qvel[jm.base_v + 3:jm.base_v + 6] @ _body_z_world(w, x, y, z)))
             ts.append(t)
         air.append(not (feet[0] or feet[1]))
+        left_down.append(feet[0])
         if bar is not None and k % 200 == 0:
             bar.update(200)
     if bar is not None:
@@ -224,20 +259,7 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
     vel = np.array(xs, dtype=float) if xs else np.zeros((1, 3))
     mean_v = vel.mean(axis=0)  # (sagittal, lateral) in the heading frame, yaw rate
     air = np.array(air, dtype=bool)
-    # Strides after the warm-up, cut at the nominal touchdowns of the left foot.
-    import tomllib
-    gait = tomllib.loads(text).get("gait", {})
-    stride = 2 * (gait.get("stance_duration", 0.30) + gait.get("flight_duration", 0.10))  # LS+LF+RS+RF (s)
-    first = int(math.ceil(warmup / stride))
-    n_stride = max(0, int(len(air) * CONTROL_DT / stride) - first)
-    with_flight = 0
-    for s in range(first, first + n_stride):
-        seg = air[int(s * stride / CONTROL_DT):int((s + 1) * stride / CONTROL_DT)]
-        best = run = 0  # longest both-feet-off interval in this stride
-        for a in seg:
-            run = run + 1 if a else 0
-            best = max(best, run)
-        with_flight += best * CONTROL_DT >= 0.05
+    n_stride, with_flight = _strides_with_flight(air, left_down, measure_from)
     mean_speed = float(mean_v[0])
     return Result(
         fell=fell_at is not None,
