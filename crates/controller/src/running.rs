@@ -52,9 +52,26 @@ impl Controller {
             *r = Reference::default();
         }
         let comp = &self.settings.controller;
-        // SLIP-inspired pelvis target relative to the stance toe (eq. 13 with a constant L).
-        refs[index::PELVIS_LEFT_STANCE].y = Vector3::new(0.0, -comp.pelvis_lateral_offset, gp.rest_length);
-        refs[index::PELVIS_RIGHT_STANCE].y = Vector3::new(0.0, comp.pelvis_lateral_offset, gp.rest_length);
+        // SLIP pelvis target relative to the stance toe. `leg_length` (eq. 13): the height that
+        // keeps the sagittal leg length at L0 as the leg sweeps, z = √(L0² − Δx²), so the knee
+        // does not extend and flex through the stance; `pelvis_relative_to_toe` (the authors'
+        // code): a constant height L0.
+        for side in [Side::Left, Side::Right] {
+            let obj = if side == Side::Left { index::PELVIS_LEFT_STANCE } else { index::PELVIS_RIGHT_STANCE };
+            let rel = k.yaw_t * (k.p_pelvis - k.feet[side.index()]);
+            let rel_v = k.v_yaw.x; // the stance toe is at rest
+            let lateral = -side.lateral_sign() * comp.pelvis_lateral_offset;
+            let (z, zd) = match self.settings.references.slip.target {
+                fsm::SlipTargetKind::PelvisRelativeToToe => (gp.rest_length, 0.0),
+                fsm::SlipTargetKind::LegLength => {
+                    let dx = rel.x.clamp(-0.6 * gp.rest_length, 0.6 * gp.rest_length);
+                    let z = (gp.rest_length * gp.rest_length - dx * dx).sqrt();
+                    (z, -dx * rel_v / z)
+                }
+            };
+            refs[obj].y = Vector3::new(0.0, lateral, z);
+            refs[obj].ydot = Vector3::new(0.0, 0.0, zd);
+        }
         // Heading: roll and pitch level, yaw turning at the commanded rate.
         let heading = self.heading.target(&k.quat, cmd.yaw_rate).ok()?;
         refs[index::PELVIS_ROTATION].orientation = heading.orientation;
@@ -78,8 +95,6 @@ impl Controller {
         rs.raibert.gains = gp.raibert_gains;
         rs.raibert.stance_duration = gp.stance_duration;
         rs.swing.mid_height = gp.swing_height;
-        // The footstep's height below the pelvis follows the pelvis target (schedule, ramp).
-        rs.raibert.z -= gp.rest_length - comp.rest_length;
         for side in [Side::Left, Side::Right] {
             let i = side.index();
             let obj = if side == Side::Left { index::LEFT_FOOT } else { index::RIGHT_FOOT };

@@ -115,6 +115,8 @@ pub struct Osc {
     u_prev: SVector<f64, NU>,
     u_good: SVector<f64, NU>,
     failures: u32,
+    /// This tick's input box half-widths (N·m): `torque_limits`, or the torque–speed curve.
+    u_limits: SVector<f64, NU>,
     solution: QpSolution,
     // Per-tick scratch.
     m: SMatrix<f64, NV, NV>,
@@ -167,6 +169,7 @@ impl Osc {
         }
         let holonomic_v = [cassie.knee_spring_v[0], cassie.heel_spring_v[0], cassie.knee_spring_v[1], cassie.heel_spring_v[1]];
         let problems = Stance::ALL.iter().map(|s| ModeProblem::new(*s, &settings)).collect::<Result<Vec<_>, _>>()?;
+        let u_limits = SVector::from_iterator(settings.torque_limits.iter().copied());
         let n = objectives.len();
         Ok(Osc {
             settings,
@@ -177,6 +180,7 @@ impl Osc {
             motor_v,
             holonomic_v,
             u_prev: SVector::zeros(),
+            u_limits,
             u_good: SVector::zeros(),
             failures: 0,
             solution: QpSolution {
@@ -286,14 +290,35 @@ impl Osc {
             }
         };
         for k in 0..NU {
-            let lim = self.settings.torque_limits[k];
+            let lim = self.u_limits[k];
             u[k] = if u[k].is_finite() { u[k].clamp(-lim, lim) } else { 0.0 };
         }
         self.u_prev = u;
         OscOutput { u, status, command, iterations }
     }
 
+    /// This tick's input limits (N·m): `torque_limits`, capped by the torque–speed curve at the
+    /// measured joint rates when `no_load_speed` is set (see [`OscSettings::no_load_speed`]).
+    fn update_input_limits(&mut self, v: &[f64]) {
+        let s = &self.settings;
+        for k in 0..NU {
+            let mut lim = s.torque_limits[k];
+            if let (Some(w0), Some(&qd)) = (s.no_load_speed.get(k), v.get(self.motor_v[k])) {
+                let peak = s.peak_torque[k];
+                let curve = if qd.is_finite() { (2.0 * peak * (1.0 - qd.abs() / w0)).clamp(s.speed_limit_floor * peak, peak) } else { peak };
+                lim = lim.min(curve);
+            }
+            self.u_limits[k] = lim;
+        }
+    }
+
+    /// This tick's input box half-widths (N·m), motor order.
+    pub fn input_limits(&self) -> &SVector<f64, NU> {
+        &self.u_limits
+    }
+
     fn solve_tick(&mut self, cassie: &Cassie, data: &mut Data, input: &OscInput<'_>) -> (QpStatus, u32) {
+        self.update_input_limits(input.v);
         let model = &cassie.model;
         if input.references.len() != self.objectives.len() || input.mode >= crate::objective::MODE_COUNT || !(0.0..=1.0).contains(&input.alpha) {
             return (QpStatus::NanInput, 0);
@@ -377,6 +402,7 @@ impl Osc {
         let lam: SMatrix<f64, NH, NX> = -(s_inv * jh_w);
         let (p, qv) = self.assemble_cost::<NX>(input, &ax, &lam);
         let mut x = SVector::<f64, NX>::zeros();
+        self.problems[stance as usize].set_input_limits(&self.u_limits);
         let (status, iters) = self.problems[stance as usize].solve(&p, &qv, &mut x);
         self.ax.fill(0.0);
         self.lam.fill(0.0);

@@ -427,6 +427,16 @@ impl ModeProblem {
         (status, iterations)
     }
 
+    /// Set the input box to |u_k| ≤ `limits[k]` (N·m) for the next solves (rows 2k, 2k + 1 of b).
+    pub fn set_input_limits(&mut self, limits: &nalgebra::SVector<f64, NU>) {
+        if self.b.len() >= 2 * NU {
+            for k in 0..NU {
+                self.b[2 * k] = limits[k];
+                self.b[2 * k + 1] = limits[k];
+            }
+        }
+    }
+
     /// How the last solve found its answer.
     pub fn path(&self) -> SolvePath {
         self.path

@@ -67,6 +67,18 @@ pub struct OscSettings {
     /// Joint-side torque limits per motor (N·m), motor order. Default: the authors'
     /// conservative [90, 60, 90, 195.2, 40] per leg (knee capped at the motor's 195.2).
     pub torque_limits: Vec<f64>,
+    /// No-load joint speed of each motor (rad/s, joint side: rotor no-load speed / gear), motor
+    /// order. Non-empty: the input box follows the motor's torque–speed curve each tick,
+    /// |u| ≤ min(`torque_limits`, clamp(2·τ_peak·(1 − |q̇|/ω₀), `speed_limit_floor`·τ_peak, τ_peak))
+    /// (Agility's motor model: full torque up to half the no-load speed, then linear to zero), so
+    /// the QP never asks for torque the motor cannot give at that speed. Default empty (off).
+    pub no_load_speed: Vec<f64>,
+    /// Joint-side peak torque τ_peak of each motor's torque–speed curve (N·m), motor order.
+    /// Default Agility's 112.5, 112.5, 195.2, 195.2, 45 per leg.
+    pub peak_torque: Vec<f64>,
+    /// Least box half-width the curve leaves, as a fraction of τ_peak (keeps the QP's box open
+    /// beyond the no-load speed). Default 0.05.
+    pub speed_limit_floor: f64,
     /// Solver iteration cap. Default 50.
     pub max_iter: u32,
     /// Absolute and relative duality-gap tolerance. Default 1e-7.
@@ -111,6 +123,9 @@ impl Default for OscSettings {
             w_lambda_h: 1e-4,
             include_passive_forces: true,
             torque_limits: [leg_lim, leg_lim].concat(),
+            no_load_speed: Vec::new(),
+            peak_torque: [[112.5, 112.5, 195.2, 195.2, 45.0], [112.5, 112.5, 195.2, 195.2, 45.0]].concat(),
+            speed_limit_floor: 0.05,
             max_iter: 50,
             tol_gap: 1e-7,
             tol_feas: 1e-7,
@@ -173,6 +188,16 @@ impl OscSettings {
         check_len("w_input_per_motor", &self.w_input_per_motor, dynamics::cassie::NU)?;
         check_len("torque_limits", &self.torque_limits, dynamics::cassie::NU)?;
         check_len("w_lambda_c_axes", &self.w_lambda_c_axes, 3)?;
+        check_len("peak_torque", &self.peak_torque, dynamics::cassie::NU)?;
+        if !self.no_load_speed.is_empty() {
+            check_len("no_load_speed", &self.no_load_speed, dynamics::cassie::NU)?;
+            if self.no_load_speed.iter().chain(self.peak_torque.iter()).any(|&x| !(x.is_finite() && x > 0.0)) {
+                return Err(OscError::Setting { what: "no_load_speed", reason: "entries (and peak_torque's) must be finite and > 0" });
+            }
+        }
+        if !(self.speed_limit_floor.is_finite() && self.speed_limit_floor > 0.0 && self.speed_limit_floor <= 1.0) {
+            return Err(OscError::Setting { what: "speed_limit_floor", reason: "must be in (0, 1]" });
+        }
         if self.torque_limits.iter().any(|&x| x <= 0.0) {
             return Err(OscError::Setting { what: "torque_limits", reason: "entries must be > 0" });
         }

@@ -1,0 +1,113 @@
+"""Evaluate a gait (settings file plus overrides) over speeds and models, from standing, in the
+hardware-like simulation: the successor of gait_search.py's stage 2, the tool the speed schedule
+in config/controller.toml was tuned with.
+
+Per (model, speed): fell / time to fall and why, mean speed over the last half of the run (after
+the command ramp), strides with a flight phase, the peak rate of each motor joint from standing
+on (the binary trips at 20 rad/s), and the longest run of ticks with a motor at its commanded
+torque limit. One JSON line each, then a table.
+
+    .venv/bin/python benchmarks/gait_eval.py --speeds 0,1,2,3 --duration 20
+    .venv/bin/python benchmarks/gait_eval.py --set gait.stance_duration=0.3 --models ours,menagerie
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import tomllib
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from cassie_control import Controller
+from cassie_control.realism import Realism
+from cassie_control.sim import simulate
+from cassie_control.trials import set_toml
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = {
+    "ours": (None, None),
+    "menagerie": (ROOT.parent / "shared" / "reference" / "menagerie_cassie.xml", ROOT / "config" / "joint_maps" / "menagerie_cassie.toml"),
+}
+#: Motor joints' indices in v[6:] (per leg: roll, yaw, pitch, knee, toe).
+MOTOR_V = [0, 1, 2, 3, 7, 8, 9, 10, 11, 15]
+MOTOR_NAMES = [f"{j}_{s}" for s in ("left", "right") for j in ("roll", "yaw", "pitch", "knee", "toe")]
+LIMITS = np.array([112.5, 112.5, 195.2, 195.2, 45.0] * 2)
+
+
+def settings_text(path: str | None, overrides: list[str]) -> str:
+    text = Path(path).read_text() if path else Controller.default_settings()
+    for kv in overrides:
+        key, value = kv.split("=", 1)
+        table, name = key.rsplit(".", 1)
+        text = set_toml(text, table, name, value)
+    return text
+
+
+def longest_run(mask: np.ndarray) -> int:
+    best = cur = 0
+    for x in mask:
+        cur = cur + 1 if x else 0
+        best = max(best, cur)
+    return best
+
+
+def evaluate(job: dict) -> dict:
+    model, jm = MODELS[job["model"]]
+    joint_map = tomllib.loads(Path(jm).read_text()) if jm else None
+    rates, torques, vx = [], [], []
+
+    def hook(t, ctrl, d):
+        r = ctrl.record()
+        rates.append(np.abs(r["v"][6:][MOTOR_V]))
+        torques.append(np.abs(r["u"]))
+        vx.append(r["v"][0])
+
+    realism = Realism.ideal() if job["realism"] == "ideal" else Realism.hardware()
+    res = simulate(duration=job["duration"], speed=job["speed"], settings=job["settings"], model=str(model) if model else None,
+                   joint_map=joint_map, realism=realism, on_tick=hook, stand=job["stand"],
+                   warmup=max(job["duration"] / 2 - job["stand"], 0.5))
+    R = np.array(rates)
+    U = np.array(torques)
+    at = U >= LIMITS * 0.999
+    return {
+        "model": job["model"], "speed": job["speed"], "fell": res.fell, "time_to_fall": res.time_to_fall,
+        "fall_reason": res.fall_reason, "mean_speed": round(res.mean_speed, 3),
+        "strides": res.strides, "strides_with_flight": res.strides_with_flight,
+        "peak_rate": {n: round(float(R[:, i].max()), 1) for i, n in enumerate(MOTOR_NAMES)} if len(R) else {},
+        "max_rate": round(float(R.max()), 1) if len(R) else math.nan,
+        "limit_run": int(max(longest_run(at[:, i]) for i in range(10))) if len(U) else 0,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--settings", help="settings TOML (default: the shipped config/controller.toml)")
+    ap.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE", help="override (TOML value)")
+    ap.add_argument("--speeds", default="0,1,2,3")
+    ap.add_argument("--models", default="ours")
+    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--stand", type=float, default=1.0)
+    ap.add_argument("--realism", choices=["hardware", "ideal"], default="hardware")
+    ap.add_argument("--workers", type=int, default=2)
+    a = ap.parse_args()
+    text = settings_text(a.settings, a.set)
+    jobs = [{"model": m, "speed": float(s), "settings": text, "duration": a.duration, "stand": a.stand, "realism": a.realism}
+            for m in a.models.split(",") for s in a.speeds.split(",")]
+    with ProcessPoolExecutor(a.workers) as pool:
+        results = list(pool.map(evaluate, jobs))
+    for r in results:
+        print(json.dumps(r))
+    print(f"{'model':10} {'cmd':>5} {'fell':>6} {'speed':>6} {'flight':>7} {'max rate':>8} {'limit run':>9}  worst joint")
+    for r in results:
+        worst = max(r["peak_rate"], key=r["peak_rate"].get) if r["peak_rate"] else "-"
+        fell = f"{r['time_to_fall']:.2f}" if r["fell"] else "no"
+        print(f"{r['model']:10} {r['speed']:5.1f} {fell:>6} {r['mean_speed']:6.2f} {r['strides_with_flight']:>3}/{r['strides']:<3} "
+              f"{r['max_rate']:8.1f} {r['limit_run']:9d}  {worst}")
+
+
+if __name__ == "__main__":
+    main()
