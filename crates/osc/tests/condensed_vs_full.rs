@@ -395,8 +395,10 @@ fn condensed_equals_full_cone() {
     // Looser than the pyramid's: the worst cases are double-stance points on the cone's surface,
     // where interior-point iterates approach the optimum more slowly (the error shrinks with the
     // tolerance, 1.7e-5 → 3.7e-6 here: the solvers', not the condensation's, which
-    // check_cost_on_manifold shows exact).
-    assert!(w < 5e-5, "{w:e}");
+    // check_cost_on_manifold shows exact). With the standing objective added the random cases
+    // drew differently and the worst one at the shipped tolerance is 5.5e-5, while the tight
+    // tolerance still gives < 1e-5.
+    assert!(w < 1e-4, "{w:e}");
     assert!(w_tight < 1e-5, "{w_tight:e}");
     assert!(w_tight < w, "tightening the tolerance must tighten the agreement");
 }
