@@ -13,6 +13,7 @@ import tomllib
 from pathlib import Path
 
 from . import model_path, sim
+from . import realism as R
 from .cli import BadInput, finite_float, nonnegative_float, port, positive_float
 
 
@@ -40,6 +41,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--estimator", action="store_true",
                    help="the controller sees the state estimator (noisy simulated IMU + encoders), not the true state; "
                         "prints the estimation errors (JSON) to stderr")
+    p.add_argument("--keyframe", default=None,
+                   help="start from this keyframe of the model (default: stand, else its first, else a solved stand)")
+    p.add_argument("--start-height", type=float, default=None, help="pelvis height to start at (m)")
+    R.add_arguments(p)
 
 
 def _read(option: str, path: Path) -> str:
@@ -57,8 +62,12 @@ def _joint_map(path: Path | None) -> dict[str, str] | None:
         table = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
         raise BadInput(f"--joint-map {path}: not valid {'TOML' if path.suffix == '.toml' else 'JSON'}: {e}") from e
-    if not isinstance(table, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in table.items()):
-        raise BadInput(f"--joint-map {path}: expected a flat table of names {{controller name = model name}}")
+
+    def names(v):
+        return isinstance(v, str) or (isinstance(v, list) and all(isinstance(x, str) for x in v))
+    if not isinstance(table, dict) or not all(names(v) or (isinstance(v, dict) and all(names(x) for x in v.values()))
+                                              for v in table.values()):
+        raise BadInput(f"--joint-map {path}: expected a table of names (and sub-tables [body], [geom], ... of names)")
     return table
 
 
@@ -74,16 +83,10 @@ def _check_inputs(args: argparse.Namespace, settings: str | None, joint_map: dic
         import mujoco
         if not args.model.is_file():
             raise BadInput(f"--model {args.model}: no such file")
-        try:
-            m = mujoco.MjModel.from_xml_path(str(args.model))
+        try:  # parse only: names the model lacks are reported by simulate's model map
+            mujoco.MjModel.from_xml_path(str(args.model))
         except ValueError as e:
             raise BadInput(f"--model {args.model}: MuJoCo cannot load it: {' '.join(str(e).split())}") from e
-        try:
-            sim.JointMap(m, joint_map)
-            sim.actuator_map(m, Controller().motor_names, joint_map)
-        except KeyError as e:
-            where = f" with --joint-map {args.joint_map}" if args.joint_map else " (give --joint-map)"
-            raise BadInput(f"--model {args.model}{where}: {e.args[0] if e.args else e}") from e
     elif joint_map is not None:
         raise BadInput("--joint-map needs --model")
 
@@ -137,11 +140,22 @@ def main(args: argparse.Namespace) -> int:
     if args.estimator:
         from .estimation import EstimatorObserver
         observer = EstimatorObserver(noise=True)
-    result = sim.simulate(duration=args.duration, speed=args.speed, lateral=args.lateral, yaw_rate=args.yaw_rate,
-                          projection=False if args.no_projection else (True if args.projection else None),
-                          settings=settings, model=args.model,
-                          joint_map=joint_map, on_tick=on_tick if hooks else None,
-                          progress=not args.quiet, log=args.log, observer=observer, warmup=args.warmup)
+    try:
+        realism = R.from_args(args)
+    except ValueError as e:
+        raise BadInput(str(e)) from e
+    try:
+        result = sim.simulate(duration=args.duration, speed=args.speed, lateral=args.lateral, yaw_rate=args.yaw_rate,
+                              projection=False if args.no_projection else (True if args.projection else None),
+                              settings=settings, model=args.model,
+                              joint_map=joint_map, on_tick=on_tick if hooks else None,
+                              progress=not args.quiet, log=args.log, observer=observer, warmup=args.warmup,
+                              realism=realism, keyframe=args.keyframe, start_height=args.start_height)
+    except sim.ModelMapError as e:  # a name the model lacks
+        where = f"--model {args.model or model_path('mjcf')}" + (f" with --joint-map {args.joint_map}" if args.joint_map else "")
+        raise BadInput(f"{where}: {e.args[0] if e.args else e}") from e
+    except ValueError as e:  # a bad setting or keyframe
+        raise BadInput(str(e)) from e
     if live is not None:
         live.close()
     if observer is not None:
