@@ -70,11 +70,11 @@ def test_bad_joint_map_toml(tmp_path):
                          "--joint-map", str(jm)), "--joint-map", "map.toml", "TOML")
 
 
-def test_joint_map_that_is_not_a_flat_table(tmp_path):
+def test_joint_map_that_is_not_a_table_of_names(tmp_path):
     jm = tmp_path / "map.toml"
-    jm.write_text("[section]\nhip_roll_left = 'x'\n")
+    jm.write_text("hip_roll_left = 3\n")
     assert_bad_input(cli("run", "--model", str(ROOT / "models/cassie/cassie.xml"), "--joint-map", str(jm)),
-                     "--joint-map", "flat table")
+                     "--joint-map", "table of names")
 
 
 @pytest.mark.parametrize("option,value,what", [
