@@ -121,7 +121,7 @@ fn transforms_are_the_links_and_compose_to_the_kinematics() {
 #[test]
 fn scene_has_swing_feet_and_stance_forces() {
     let (r, records) = log(400, "scene");
-    let mut arrows = 0;
+    let (mut arrows, mut lines) = (0, 0);
     let scenes = &r.messages["/controller/scene"];
     assert_eq!(scenes.len(), 40);
     for (t, bytes) in scenes {
@@ -143,9 +143,26 @@ fn scene_has_swing_feet_and_stance_forces() {
         for (k, e) in s.entities[..2].iter().enumerate() {
             let active = rec.swing[k].is_some_and(|sw| rec.t >= sw.times()[0] && rec.t <= sw.times()[2]);
             assert_eq!(e.lines.len(), usize::from(active), "side {k} at t = {}", rec.t);
+            lines += e.lines.len();
+            if active {
+                // The line runs from the liftoff knot to the target (the footstep), in world.
+                let pts = &e.lines[0].points;
+                let sw = rec.swing[k].expect("active");
+                let (pelvis, ryaw) = (Vector3::new(rec.q[0], rec.q[1], rec.q[2]), yaw_rotation(&rec.q[3..7]));
+                let end = pelvis + ryaw * sw.knots()[2];
+                let last = pts.last().expect("points");
+                assert!((Vector3::new(last.x, last.y, last.z) - end).norm() < 1e-9);
+            }
         }
     }
     assert!(arrows > 0, "standing on both feet, the QP pushes on the floor");
+    assert!(lines > 0, "a swing spline is drawn");
+}
+
+fn yaw_rotation(q: &[f64]) -> Matrix3<f64> {
+    let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
+    let yaw = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
+    nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw).into_inner()
 }
 
 fn urdf_links() -> BTreeSet<String> {
