@@ -1,4 +1,6 @@
-"""End-to-end: Cassie runs in MuJoCo under the Rust controller (issue 4's acceptance, shortened)."""
+"""End-to-end: Cassie runs in MuJoCo under the Rust controller (issue 4's acceptance, shortened), in
+the hardware-like simulation (5 ms contact, motor torque–speed limits, 3 ms delay, quantised
+encoders), from standing (issue 11)."""
 
 from __future__ import annotations
 
@@ -14,14 +16,16 @@ from cassie_control import logs, model_path
 from cassie_control.realism import Realism
 from cassie_control.sim import FALL_HEIGHT, simulate
 
-# Realism.ideal(): the shipped gait falls under the hardware-like default (issue 13, notes/realism.md)
 IDEAL = Realism.ideal()
+#: Joint-rate bound of issue 11: the robot binary trips at 20 rad/s; keep a 20 % margin.
+RATE_BOUND = 16.0
 
 
 @pytest.fixture(scope="module")
 def run_1ms(tmp_path_factory):
+    # Stands 1 s, shifts its weight 0.3 s, then runs; the 1 m/s command ramps until 3.3 s.
     path = tmp_path_factory.mktemp("run") / "run.mcap"
-    return simulate(duration=8.0, speed=1.0, log=path, realism=IDEAL), path
+    return simulate(duration=9.0, speed=1.0, log=path), path
 
 
 def test_runs_at_one_meter_per_second_with_flight_every_stride(run_1ms):
@@ -33,18 +37,58 @@ def test_runs_at_one_meter_per_second_with_flight_every_stride(run_1ms):
     assert r.qp_failures == 0
 
 
-def test_the_end_of_the_speed_ramp_keeps_joint_rates_far_from_the_trip(run_1ms):
-    # The 1 m/s command ramps until 2.0 s. With the speed integral unbounded during the ramp, the
-    # overshoot at its end spun the stance toe up to 12.8 rad/s at push-off (20.2 on the binary
-    # after a simulator stall: the 20 rad/s velocity trip). Bounded, the toe stays below 7 rad/s.
+def test_joint_rates_stay_within_the_trip_margin_from_standing_on(run_1ms):
+    # Issue 11: every measured joint at or below 16 rad/s, including the start (the old start from
+    # the keyframe drove the knee to 18.1 rad/s), and no motor at its torque limit for more than
+    # 50 consecutive ticks once standing (the old first stance held the knee at 195 N m for 250).
     _, path = run_1ms
     tick = logs.read(path)["/controller/tick"]
-    after = tick["t"] > 1.5
-    v = np.abs(tick["v"][after][:, 6:22])
-    toe = v[:, [7, 15]].max()
+    v = np.abs(tick["v"][:, 6:22])
     measured = np.delete(v, [6, 14], axis=1).max()  # all but the heel springs (not measured)
-    assert toe < 9.0, toe
-    assert measured < 15.0, measured
+    assert measured <= RATE_BOUND, measured
+    at_limit = np.abs(tick["u"]) >= np.array([90, 60, 90, 195.2, 40] * 2) * 0.999
+    longest = 0
+    for k in range(10):
+        run = 0
+        for x in at_limit[:, k]:
+            run = run + 1 if x else 0
+            longest = max(longest, run)
+    assert longest <= 50, longest
+
+
+def test_starts_from_standing_and_logs_each_transition(run_1ms):
+    _, path = run_1ms
+    tick = logs.read(path)["/controller/tick"]
+    act = tick["activity"].astype(int)
+    t = tick["t"]
+    # Standing (0) until the run request at 1 s, the weight shift (1) for 0.3 s, then running (2).
+    assert np.all(act[t < 0.999] == 0) and np.all(tick["mode"][t < 0.999] == 4)
+    assert np.all(act[(t > 1.001) & (t < 1.299)] == 1)
+    assert np.all(act[t > 1.302] == 2)
+    # While standing the pelvis holds its height within 2 cm.
+    z = tick["q"][:, 2][t < 0.999]
+    assert z.max() - z.min() < 0.02, (z.min(), z.max())
+    # The first flights ramp up: the first LF is the sequence's 0.03 s.
+    m = tick["mode"].astype(int)
+    run = t > 1.3
+    lf = np.flatnonzero(run & (m == 1))
+    first = lf[: np.argmax(np.diff(lf) > 1) + 1] if np.any(np.diff(lf) > 1) else lf
+    assert abs(len(first) * 1e-3 - 0.03) <= 0.0015, len(first)
+
+
+def test_stop_request_ramps_down_settles_and_stands():
+    acts = []
+
+    def hook(t, ctrl, d):
+        if abs(t - 5.0) < 5e-4:
+            ctrl.request_stand()
+        if not acts or acts[-1] != ctrl.activity:
+            acts.append(ctrl.activity)
+
+    r = simulate(duration=9.0, speed=0.5, on_tick=hook, stop_on_fall=True)
+    assert acts == ["standing", "starting", "running", "stopping", "settling", "standing"], acts
+    # Known gap (issue 11 notes): standing after a stop is not yet stable; it holds for >= 0.5 s.
+    assert not r.fell or r.time_to_fall > 7.7, r
 
 
 def test_log_has_every_tick_and_is_consistent(run_1ms):
@@ -52,9 +96,9 @@ def test_log_has_every_tick_and_is_consistent(run_1ms):
     assert r.log_dropped == 0
     tick = logs.read(path)["/controller/tick"]
     t = tick["t"]
-    assert len(t) == 8000
+    assert len(t) == 9000
     assert np.allclose(np.diff(t), 1e-3)
-    assert tick["q"].shape == (8000, 23) and tick["u"].shape == (8000, 10)
+    assert tick["q"].shape == (9000, 23) and tick["u"].shape == (9000, 10)
     # Torques within the joint-side limits; α in [0, 1] and nonzero only near nominal touchdowns.
     assert np.all(np.abs(tick["u"]) <= np.array([90, 60, 90, 195.2, 40] * 2) + 1e-9)
     assert 0.0 <= tick["alpha"].min() and tick["alpha"].max() <= 1.0
@@ -75,13 +119,13 @@ def test_fall_is_detected_under_a_large_push():
             d.xfrc_applied[1, 1] = 600.0  # N, sideways on the pelvis
         else:
             d.xfrc_applied[1, :] = 0.0
-    r = simulate(duration=4.0, speed=0.5, perturb=push, realism=IDEAL)
+    r = simulate(duration=4.0, speed=0.5, perturb=push, stand=0.0)
     assert r.fell and r.time_to_fall is not None and 1.0 < r.time_to_fall < 4.0, r
 
 
 def test_cli_prints_metrics_and_writes_log_and_plot(tmp_path):
     log, png = tmp_path / "r.mcap", tmp_path / "r.png"
-    out = subprocess.run([sys.executable, "-m", "cassie_control", "run", "--duration", "2.5", "--speed", "0.5", "--realism", "ideal",
+    out = subprocess.run([sys.executable, "-m", "cassie_control", "run", "--duration", "2.5", "--speed", "0.5",
                           "--log", str(log), "--plot", str(png), "--quiet"], capture_output=True, text=True, check=True)
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert set(result) >= {"fell", "time_to_fall", "mean_speed", "speed_error", "flight_fraction", "realtime_factor"}

@@ -101,6 +101,8 @@ pub struct Controller {
     /// Settling: the other foot (minus pelvis, yaw frame) and the time when settling began.
     settle_from: Vector3<f64>,
     settle_t0: f64,
+    /// Standing after a stop: the pelvis (minus left toe, yaw frame) when it began (NaN: none).
+    stand_from: Vector3<f64>,
     record: TickRecord,
 }
 
@@ -209,6 +211,7 @@ impl Controller {
             speed_correction: Vector2::zeros(),
             settle_from: Vector3::zeros(),
             settle_t0: 0.0,
+            stand_from: Vector3::repeat(f64::NAN),
             record: TickRecord::default(),
         })
     }
@@ -354,7 +357,7 @@ impl Controller {
             self.fsm_started = false;
         }
         match seq.activity {
-            Activity::Standing | Activity::Starting => self.standing_plan(t, &k, &seq),
+            Activity::Standing | Activity::Starting => self.standing_plan(q, &k, &seq),
             Activity::Settling => self.settling_plan(t, q, v, &k, &seq),
             Activity::Running | Activity::Stopping => {
                 if seq.changed && seq.activity == Activity::Running && !self.fsm_started {

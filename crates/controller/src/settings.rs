@@ -87,9 +87,11 @@ pub struct StandSettings {
     /// Pelvis-origin height above the toe origins while standing (m). Default 0.90 (the `stand`
     /// keyframe's 0.946 m pelvis over 0.044 m toe origins is 0.902).
     pub height: f64,
-    /// Pelvis-origin target ahead of the feet's midpoint (m, yaw frame). Default 0.0.
+    /// Pelvis-origin target ahead of the toe origins' midpoint (m, yaw frame). Default 0.03: the
+    /// `stand` keyframe's 0.032 m, which puts the centre of mass over the middle of the feet.
     pub x_offset: f64,
-    /// Lateral distance between the toe origins when a stop sets the feet down (m). Default 0.24.
+    /// Lateral distance between the toe origins when a stop sets the feet down (m). Default 0.26
+    /// (the `stand` keyframe's 0.261).
     pub width: f64,
     /// Start running at the first tick (the gait from t = 0, no standing): for experiments that
     /// predate standing. Default false.
@@ -98,7 +100,7 @@ pub struct StandSettings {
 
 impl Default for StandSettings {
     fn default() -> Self {
-        StandSettings { height: 0.90, x_offset: 0.0, width: 0.24, start_running: false }
+        StandSettings { height: 0.90, x_offset: 0.03, width: 0.26, start_running: false }
     }
 }
 

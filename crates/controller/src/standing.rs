@@ -8,10 +8,25 @@ use osc::{Reference, Stance};
 
 use crate::{Controller, Kinematics, Plan, lerp, mode_index};
 
+/// Time over which the pelvis target moves from where it is to the standing target when standing
+/// begins after a stop (s).
+const STAND_BLEND: f64 = 0.5;
+
 impl Controller {
     fn clear_references(&mut self) {
         for r in self.references.iter_mut() {
             *r = Reference::default();
+        }
+    }
+
+    /// `side`'s toe objective: the sole parallel to the ground.
+    fn flat_toe(&mut self, q: &[f64], side: Side) {
+        let toe_obj = if side == Side::Left { index::LEFT_TOE } else { index::RIGHT_TOE };
+        let cp = &self.cassie.contacts[side.index()];
+        let front = dynamics::point_position(&self.data, cp[0].body, &cp[0].point);
+        let rear = dynamics::point_position(&self.data, cp[1].body, &cp[1].point);
+        if let osc::ObjectiveKind::Joint { v_index } = self.osc.objectives()[toe_obj].kind {
+            self.references[toe_obj].y.x = toe_target(q[v_index + 1], &rear, &front);
         }
     }
 
@@ -27,7 +42,7 @@ impl Controller {
     /// toe, yaw frame) at the feet's midpoint and `stand.height`; while starting, moving linearly
     /// over `sequence.shift_duration` to where the first left stance holds it (lateral offset,
     /// the first stride's pelvis height).
-    pub(crate) fn standing_plan(&mut self, _t: f64, k: &Kinematics, seq: &SequenceOutput) -> Option<Plan> {
+    pub(crate) fn standing_plan(&mut self, _q: &[f64], k: &Kinematics, seq: &SequenceOutput) -> Option<Plan> {
         for i in 0..2 {
             self.liftoff[i] = k.yaw_t * (k.feet[i] - k.p_pelvis);
             self.latched[i] = true;
@@ -37,10 +52,16 @@ impl Controller {
         let st = self.settings.stand;
         let d = k.yaw_t * (k.feet[1] - k.feet[0]);
         let stand = Vector3::new(0.5 * d.x + st.x_offset, 0.5 * d.y, 0.5 * d.z + st.height);
+        if seq.changed && seq.activity == Activity::Standing {
+            // Entered from settling (or a cancelled start): blend from where the pelvis is.
+            self.stand_from = k.yaw_t * (k.p_pelvis - k.feet[0]);
+        }
         let target = if seq.activity == Activity::Starting {
             let first = self.gait_point(0.0, 0.0);
             let s = seq.time_in_activity / self.settings.sequence.shift_duration;
             Vector3::new(stand.x, lerp(stand.y, -self.settings.controller.pelvis_lateral_offset, s), lerp(stand.z, first.rest_length, s))
+        } else if self.stand_from.iter().all(|x| x.is_finite()) && seq.time_in_activity < STAND_BLEND {
+            self.stand_from.lerp(&stand, seq.time_in_activity / STAND_BLEND)
         } else {
             stand
         };
@@ -92,13 +113,7 @@ impl Controller {
         } else {
             self.references[foot_obj].y = target;
         }
-        let toe_obj = if o == Side::Left { index::LEFT_TOE } else { index::RIGHT_TOE };
-        let cp = &self.cassie.contacts[oi];
-        let front = dynamics::point_position(&self.data, cp[0].body, &cp[0].point);
-        let rear = dynamics::point_position(&self.data, cp[1].body, &cp[1].point);
-        if let osc::ObjectiveKind::Joint { v_index } = self.osc.objectives()[toe_obj].kind {
-            self.references[toe_obj].y.x = toe_target(q[v_index + 1], &rear, &front);
-        }
+        self.flat_toe(q, o);
         self.hold_heading(&k.quat)?;
         let mode = if s == Side::Left { Mode::LeftStance } else { Mode::RightStance };
         let stance = if s == Side::Left { Stance::Left } else { Stance::Right };
