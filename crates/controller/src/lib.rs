@@ -296,7 +296,7 @@ impl Controller {
     pub fn step(&mut self, t: f64, q: &[f64], v: &[f64], command: Command, contacts: Option<[bool; 2]>) -> ([f64; 10], StepInfo) {
         let t0 = *self.t_start.get_or_insert(t);
         let dt = if self.record.t > 0.0 || t > t0 { (t - self.t_last).clamp(0.0, 0.01) } else { self.settings.controller.dt };
-        let backwards = !(t >= self.t_last);
+        let backwards = t.is_nan() || t < self.t_last;
         self.t_last = if backwards { self.t_last } else { t };
         let tf = t - t0;
         // Time that goes backwards (or is not finite) makes the tick unusable, not a panic.
