@@ -6,9 +6,6 @@
 //! padding) with a typed check ([`validate_command`]): every velocity finite and within
 //! [`CommandLimits`], no unknown request bit, not both requests at once. Sequence numbers are the
 //! receiver's business (the robot binary accepts only increasing ones).
-// The `ZeroCopySend` derive expands to an `unsafe impl` of a marker trait; its soundness rests on
-// the `#[repr(C)]`, self-contained layout of [`CommandMsg`] (integers and floats only).
-#![allow(unsafe_code)]
 
 use core::fmt;
 use iceoryx2::prelude::ZeroCopySend;
@@ -25,6 +22,8 @@ pub const KNOWN_REQUESTS: u64 = REQUEST_REARM | REQUEST_DAMP;
 /// Velocities are the running controller's command: expressed in the pelvis heading (yaw)
 /// frame, x forward, y to the left, yaw rate about world z (counter-clockwise positive).
 #[repr(C)]
+// The ZeroCopySend derive is an `unsafe impl` of a marker trait: sound for this `#[repr(C)]`
+// type of integers and floats only (no bool, no enum, no pointers, no heap).
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 #[type_name("cassie_io::CommandMsg/1")]
 pub struct CommandMsg {

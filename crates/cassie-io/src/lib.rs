@@ -22,5 +22,5 @@ pub use transport::status::{StatusPublisher, StatusSubscriber};
 pub use transport::udp::{UdpController, UdpRobot, UdpSettings};
 pub use transport::{ControllerTransport, LinkStats, Received, RobotTransport, SetupError, TransportError};
 pub use types::*;
-pub use validate::{DecodeError, Field, OutLimits};
+pub use validate::{DecodeError, Field, ImuCheck, OutLimits, validate_flags, validate_imu, validate_out};
 pub use wire::{CASSIE_OUT_PACKED_LEN, CASSIE_USER_IN_PACKED_LEN};

@@ -1,9 +1,6 @@
 //! Agility's 2-byte packet header and its sequence arithmetic (spec §2.4, OSU `udp.c`
 //! `process_packet_header`). Byte 0 is the sender's own sequence number, byte 1 echoes byte 0 of
 //! the peer's latest packet. All arithmetic is 8-bit and wraps; differences are read as `i8`.
-// ZeroCopySend's derive expands to an `unsafe impl` of a marker trait on a plain `#[repr(C)]` pair
-// of bytes.
-#![allow(unsafe_code)]
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -12,6 +9,8 @@ pub const HEADER_LEN: usize = 2;
 
 /// The packet header.
 #[repr(C)]
+// The ZeroCopySend derive is an `unsafe impl` of a marker trait: sound for this `#[repr(C)]`
+// type of integers and floats only (no bool, no enum, no pointers, no heap).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ZeroCopySend)]
 pub struct PacketHeader {
     /// The sender's sequence number (byte 0).

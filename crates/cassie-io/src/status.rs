@@ -6,9 +6,6 @@
 //! Plain data ([`StatusMsg`], `#[repr(C)]`, `Copy`, `ZeroCopySend`, 136 bytes, no padding). Codes
 //! are small integers with names in [`MODE_NAMES`] and [`REASON_NAMES`], the names the robot
 //! binary writes in its MCAP log.
-// The `ZeroCopySend` derive expands to an `unsafe impl` of a marker trait; its soundness rests on
-// the `#[repr(C)]`, self-contained layout of [`StatusMsg`] (integers and floats only).
-#![allow(unsafe_code)]
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -42,10 +39,16 @@ pub const FLAG_CONTACT_LEFT: u64 = 1 << 2;
 pub const FLAG_CONTACT_RIGHT: u64 = 1 << 3;
 /// Flag: the last packet was good (valid, in sequence, estimator healthy).
 pub const FLAG_GOOD: u64 = 1 << 4;
+/// Flag: the last operator command received was rejected (invalid or stale), or the controller
+/// rejected the velocity command; the command in use ([`StatusMsg::command`]) is the last valid
+/// one.
+pub const FLAG_COMMAND_REJECTED: u64 = 1 << 5;
 
 /// One status sample of the robot binary (service `{prefix}/status`). The default is the state
 /// before the first packet: damping, not armed, every counter 0.
 #[repr(C)]
+// The ZeroCopySend derive is an `unsafe impl` of a marker trait: sound for this `#[repr(C)]`
+// type of integers and floats only (no bool, no enum, no pointers, no heap).
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[type_name("cassie_io::StatusMsg/1")]
 pub struct StatusMsg {

@@ -4,17 +4,36 @@
 //! All types are `#[repr(C)]`, `Copy`, own no heap memory and derive iceoryx2's `ZeroCopySend`,
 //! so they can be placed directly in shared memory. `double` fields are `f64` here and travel as
 //! `f32` on the wire (see [`crate::wire`]).
-// The `ZeroCopySend` derive expands to an `unsafe impl` of a marker trait; its soundness rests on
-// the `#[repr(C)]`, self-contained (no pointers, no heap) layout of every type in this file.
-#![allow(unsafe_code)]
+//!
+//! **No `bool` and no enum** in these types: another process of the same user can write any byte
+//! into the shared memory they are copied out of, and a `bool` holding anything but 0 or 1 is
+//! undefined behaviour in Rust. Agility's C `bool` fields are [`Flag`] (`u8`) here, valid when 0
+//! or 1: [`crate::validate::validate_out`] rejects any other byte, naming the field
+//! ([`crate::DecodeError::BadFlag`]); read them through the `bool` accessors. Every bit pattern
+//! of every field is a valid Rust value, so copying a sample out of shared memory is sound.
+//!
+//! The `ZeroCopySend` derive expands to an `unsafe impl` of a marker trait; its soundness rests
+//! on the `#[repr(C)]`, self-contained (no pointers, no heap) layout of every type here. The
+//! workspace's `unsafe_code = "deny"` does not fire on the derive's expansion (checked with
+//! Rust 1.95: `cargo check -p cassie-io` passes without any allowance), so this crate has no
+//! `unsafe_code` allowance at all.
 
 use iceoryx2::prelude::ZeroCopySend;
+
+/// A C `bool` as it lies in memory: 0 (false) or 1 (true); any other byte fails validation.
+pub type Flag = u8;
+
+/// `true` → 1, `false` → 0.
+pub const fn flag(b: bool) -> Flag {
+    b as Flag
+}
 
 /// Agility's `DiagnosticCodes` (`typedef short`). Kept raw: see [`CassieOut::messages`].
 pub type DiagnosticCode = i16;
 
 /// `target_pc_out_t`: the target PC's EtherCAT and CPU status.
 #[repr(C)]
+
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 pub struct TargetPcOut {
     /// `etherCatStatus[6]`.
@@ -34,7 +53,7 @@ pub struct TargetPcOut {
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 pub struct BatteryOut {
     /// `dataGood`: the BMS data is valid.
-    pub data_good: bool,
+    pub data_good: Flag,
     /// `stateOfCharge` (fraction, 1 = full).
     pub state_of_charge: f64,
     /// `voltage[12]`: cell voltages (V).
@@ -50,9 +69,9 @@ pub struct BatteryOut {
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 pub struct RadioOut {
     /// `radioReceiverSignalGood`.
-    pub radio_receiver_signal_good: bool,
+    pub radio_receiver_signal_good: Flag,
     /// `receiverMedullaSignalGood`.
-    pub receiver_medulla_signal_good: bool,
+    pub receiver_medulla_signal_good: Flag,
     /// `channel[16]`, each in [−1, 1]; 3-position switches read −1/0/1. Channel 8 (SA) is the
     /// motor-enable / STO switch: Agility's core zeroes all torques unless it is exactly 1.
     pub channel: [f64; 16],
@@ -64,7 +83,7 @@ pub struct RadioOut {
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 pub struct VectorNavOut {
     /// `dataGood`.
-    pub data_good: bool,
+    pub data_good: Flag,
     /// `vpeStatus`: VectorNav VPE status bits.
     pub vpe_status: u16,
     /// `pressure` (kPa; 101.325 in simulation).
@@ -98,11 +117,11 @@ pub struct PelvisOut {
     /// `medullaCpuLoad`.
     pub medulla_cpu_load: u16,
     /// `bleederState`.
-    pub bleeder_state: bool,
+    pub bleeder_state: Flag,
     /// `leftReedSwitchState`.
-    pub left_reed_switch_state: bool,
+    pub left_reed_switch_state: Flag,
     /// `rightReedSwitchState`.
-    pub right_reed_switch_state: bool,
+    pub right_reed_switch_state: Flag,
     /// `vtmTemperature` (°C).
     pub vtm_temperature: f64,
 }
@@ -165,7 +184,7 @@ pub struct LegOut {
     /// `medullaCpuLoad`.
     pub medulla_cpu_load: u16,
     /// `reedSwitchState`.
-    pub reed_switch_state: bool,
+    pub reed_switch_state: Flag,
 }
 
 impl LegOut {
@@ -194,14 +213,74 @@ pub struct CassieOut {
     /// `rightLeg`.
     pub right_leg: LegOut,
     /// `isCalibrated`: hip and knee motor angles are valid only when true.
-    pub is_calibrated: bool,
+    pub is_calibrated: Flag,
     /// `messages[4]`: active diagnostic codes. Kept **raw**: Agility's unpack maps codes it does
     /// not know to 0, but the spec does not list every known code, so this crate passes the
     /// value through and leaves interpretation (see [`crate::diagnostic`]) to the caller.
     pub messages: [DiagnosticCode; 4],
 }
 
+impl RadioOut {
+    /// Both radio signal flags are exactly 1 (`radioReceiverSignalGood`, `receiverMedullaSignalGood`).
+    pub fn signals_good(&self) -> bool {
+        self.radio_receiver_signal_good == 1 && self.receiver_medulla_signal_good == 1
+    }
+}
+
+/// The C names of every [`Flag`] of `cassie_out_t`, in [`CassieOut::flags`] order.
+pub const FLAG_NAMES: [&str; 10] = [
+    "pelvis.battery.dataGood",
+    "pelvis.radio.radioReceiverSignalGood",
+    "pelvis.radio.receiverMedullaSignalGood",
+    "pelvis.vectorNav.dataGood",
+    "pelvis.bleederState",
+    "pelvis.leftReedSwitchState",
+    "pelvis.rightReedSwitchState",
+    "leftLeg.reedSwitchState",
+    "rightLeg.reedSwitchState",
+    "isCalibrated",
+];
+
 impl CassieOut {
+    /// `isCalibrated` is exactly 1.
+    pub fn calibrated(&self) -> bool {
+        self.is_calibrated == 1
+    }
+
+    /// Every [`Flag`] byte, named by [`FLAG_NAMES`] at the same index.
+    pub fn flags(&self) -> [Flag; 10] {
+        let p = &self.pelvis;
+        [
+            p.battery.data_good,
+            p.radio.radio_receiver_signal_good,
+            p.radio.receiver_medulla_signal_good,
+            p.vector_nav.data_good,
+            p.bleeder_state,
+            p.left_reed_switch_state,
+            p.right_reed_switch_state,
+            self.left_leg.reed_switch_state,
+            self.right_leg.reed_switch_state,
+            self.is_calibrated,
+        ]
+    }
+
+    /// Mutable references to every [`Flag`], in [`FLAG_NAMES`] order (tests, simulators).
+    pub fn flags_mut(&mut self) -> [&mut Flag; 10] {
+        let p = &mut self.pelvis;
+        [
+            &mut p.battery.data_good,
+            &mut p.radio.radio_receiver_signal_good,
+            &mut p.radio.receiver_medulla_signal_good,
+            &mut p.vector_nav.data_good,
+            &mut p.bleeder_state,
+            &mut p.left_reed_switch_state,
+            &mut p.right_reed_switch_state,
+            &mut self.left_leg.reed_switch_state,
+            &mut self.right_leg.reed_switch_state,
+            &mut self.is_calibrated,
+        ]
+    }
+
     /// The ten drives in Agility's motor order (left roll, yaw, pitch, knee, foot, then right).
     pub fn motors(&self) -> [&ElmoOut; 10] {
         let [a, b, c, d, e] = self.left_leg.drives();
@@ -220,14 +299,14 @@ impl CassieOut {
         t.task_execution_time = 2e-4;
         t.cpu_temperature = 60.0;
         let b = &mut o.pelvis.battery;
-        b.data_good = true;
+        b.data_good = 1;
         b.state_of_charge = 1.0;
         b.voltage = [4.2; 12];
         b.temperature = [30.0; 4];
-        o.pelvis.radio.radio_receiver_signal_good = true;
-        o.pelvis.radio.receiver_medulla_signal_good = true;
+        o.pelvis.radio.radio_receiver_signal_good = 1;
+        o.pelvis.radio.receiver_medulla_signal_good = 1;
         o.pelvis.radio.channel[8] = 1.0; // SA: motors enabled
-        o.pelvis.vector_nav.data_good = true;
+        o.pelvis.vector_nav.data_good = 1;
         o.pelvis.vector_nav.pressure = 101.325;
         o.pelvis.vector_nav.temperature = 25.0;
         o.pelvis.vector_nav.orientation = [1.0, 0.0, 0.0, 0.0];
@@ -246,7 +325,7 @@ impl CassieOut {
             leg.medulla_counter = 1;
             leg.medulla_cpu_load = 94;
         }
-        o.is_calibrated = true;
+        o.is_calibrated = 1;
         o
     }
 }

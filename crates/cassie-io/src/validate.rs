@@ -2,7 +2,7 @@
 //! margin), IMU within the sensor's plausible range. Errors name the field in Agility's C
 //! spelling (`leftLeg.kneeDrive.position`).
 
-use crate::types::{CassieOut, CassieUserIn, ElmoOut, LegOut};
+use crate::types::{CassieOut, CassieUserIn, ElmoOut, FLAG_NAMES, LegOut};
 use core::fmt;
 
 /// A field of `cassie_out_t` / `cassie_user_in_t`, spelled as in Agility's C headers, with the
@@ -48,6 +48,14 @@ pub enum DecodeError {
         field: Field,
         /// Its value.
         value: f64,
+    },
+    /// A C `bool` field ([`crate::types::Flag`]) holds a byte other than 0 or 1.
+    #[error("{field} is a bool but holds the byte {value:#04x} (only 0 or 1 are valid)")]
+    BadFlag {
+        /// The offending field.
+        field: Field,
+        /// The byte found.
+        value: u8,
     },
     /// A value is outside its plausible range.
     #[error("{field} = {value} is outside [{min}, {max}]")]
@@ -100,11 +108,16 @@ pub struct OutLimits {
     pub max_accel: f64,
     /// Allowed | |q| − 1 | of the orientation quaternion. Default 0.1.
     pub quat_norm_tolerance: f64,
+    /// Judge the IMU per field: [`validate_out`] (hence the transports) leaves the IMU's fields
+    /// out, and the receiver checks them with [`validate_imu`], so that a saturated
+    /// accelerometer does not throw away the encoders of the same packet. Default false (a bad
+    /// IMU field rejects the packet); the robot binary sets it.
+    pub imu_per_field: bool,
 }
 
 impl Default for OutLimits {
     fn default() -> Self {
-        Self { position_margin: 0.2, max_velocity: 100.0, max_gyro: 35.0, max_accel: 160.0, quat_norm_tolerance: 0.1 }
+        Self { position_margin: 0.2, max_velocity: 100.0, max_gyro: 35.0, max_accel: 160.0, quat_norm_tolerance: 0.1, imu_per_field: false }
     }
 }
 
@@ -192,8 +205,11 @@ fn check_leg(leg: &LegOut, names: &LegNames, motor_range: &[[f64; 2]], lim: &Out
 
 /// Checks every float of `out` for NaN/inf, motor and joint-encoder positions against
 /// [`MOTOR_RANGE`]/[`JOINT_RANGE`] ± margin, velocities, gyro and accelerometer norms and the
-/// quaternion norm. Returns the first failure. Allocation-free.
+/// quaternion norm, and every [`crate::types::Flag`] byte. Returns the first failure.
+/// With [`OutLimits::imu_per_field`] the IMU's fields ([`validate_imu`]) are left out.
+/// Allocation-free.
 pub fn validate_out(out: &CassieOut, lim: &OutLimits) -> Result<(), DecodeError> {
+    validate_flags(out)?;
     let p = &out.pelvis;
     let t = &p.target_pc;
     finite(Field::scalar("pelvis.targetPc.taskExecutionTime"), t.task_execution_time)?;
@@ -204,20 +220,67 @@ pub fn validate_out(out: &CassieOut, lim: &OutLimits) -> Result<(), DecodeError>
     finite(Field::scalar("pelvis.battery.current"), b.current)?;
     finite_all("pelvis.battery.temperature", &b.temperature)?;
     finite_all("pelvis.radio.channel", &p.radio.channel)?;
-    let v = &p.vector_nav;
-    finite(Field::scalar("pelvis.vectorNav.pressure"), v.pressure)?;
-    finite(Field::scalar("pelvis.vectorNav.temperature"), v.temperature)?;
-    finite_all("pelvis.vectorNav.magneticField", &v.magnetic_field)?;
-    finite_all("pelvis.vectorNav.angularVelocity", &v.angular_velocity)?;
-    finite_all("pelvis.vectorNav.linearAcceleration", &v.linear_acceleration)?;
-    finite_all("pelvis.vectorNav.orientation", &v.orientation)?;
     finite(Field::scalar("pelvis.vtmTemperature"), p.vtm_temperature)?;
-    within(Field::scalar("pelvis.vectorNav.angularVelocity"), norm(&v.angular_velocity), 0.0, lim.max_gyro)?;
-    within(Field::scalar("pelvis.vectorNav.linearAcceleration"), norm(&v.linear_acceleration), 0.0, lim.max_accel)?;
-    let tol = lim.quat_norm_tolerance;
-    within(Field::scalar("pelvis.vectorNav.orientation"), norm(&v.orientation), 1.0 - tol, 1.0 + tol)?;
+    if !lim.imu_per_field {
+        validate_imu(out, lim).first()?;
+    }
     check_leg(&out.left_leg, &LEGS[0], &MOTOR_RANGE[..5], lim)?;
     check_leg(&out.right_leg, &LEGS[1], &MOTOR_RANGE[5..], lim)?;
+    Ok(())
+}
+
+/// The verdict on each of the IMU's (`pelvis.vectorNav`) fields, from [`validate_imu`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImuCheck {
+    /// `angularVelocity`: finite, norm ≤ [`OutLimits::max_gyro`].
+    pub gyro: Result<(), DecodeError>,
+    /// `linearAcceleration`: finite, norm ≤ [`OutLimits::max_accel`].
+    pub accel: Result<(), DecodeError>,
+    /// `orientation`: finite, | |q| − 1 | ≤ [`OutLimits::quat_norm_tolerance`].
+    pub orientation: Result<(), DecodeError>,
+    /// `pressure`, `temperature`, `magneticField`: finite (nothing downstream reads them).
+    pub aux: Result<(), DecodeError>,
+}
+
+impl ImuCheck {
+    /// The first failure, in the order gyro, accel, orientation, aux.
+    pub fn first(&self) -> Result<(), DecodeError> {
+        self.gyro?;
+        self.accel?;
+        self.orientation?;
+        self.aux
+    }
+    /// Every field is good.
+    pub fn all_ok(&self) -> bool {
+        self.first().is_ok()
+    }
+}
+
+/// Checks the IMU's fields one by one ([`ImuCheck`]): a bad gyro says nothing about the
+/// accelerometer, and no IMU field says anything about the encoders. Allocation-free.
+pub fn validate_imu(out: &CassieOut, lim: &OutLimits) -> ImuCheck {
+    let v = &out.pelvis.vector_nav;
+    let gyro = finite_all("pelvis.vectorNav.angularVelocity", &v.angular_velocity)
+        .and_then(|()| within(Field::scalar("pelvis.vectorNav.angularVelocity"), norm(&v.angular_velocity), 0.0, lim.max_gyro));
+    let accel = finite_all("pelvis.vectorNav.linearAcceleration", &v.linear_acceleration).and_then(|()| {
+        within(Field::scalar("pelvis.vectorNav.linearAcceleration"), norm(&v.linear_acceleration), 0.0, lim.max_accel)
+    });
+    let tol = lim.quat_norm_tolerance;
+    let orientation = finite_all("pelvis.vectorNav.orientation", &v.orientation)
+        .and_then(|()| within(Field::scalar("pelvis.vectorNav.orientation"), norm(&v.orientation), 1.0 - tol, 1.0 + tol));
+    let aux = finite(Field::scalar("pelvis.vectorNav.pressure"), v.pressure)
+        .and_then(|()| finite(Field::scalar("pelvis.vectorNav.temperature"), v.temperature))
+        .and_then(|()| finite_all("pelvis.vectorNav.magneticField", &v.magnetic_field));
+    ImuCheck { gyro, accel, orientation, aux }
+}
+
+/// Checks that every [`crate::types::Flag`] of `out` is 0 or 1 (else [`DecodeError::BadFlag`]).
+pub fn validate_flags(out: &CassieOut) -> Result<(), DecodeError> {
+    for (&value, &name) in out.flags().iter().zip(&FLAG_NAMES) {
+        if value > 1 {
+            return Err(DecodeError::BadFlag { field: Field::scalar(name), value });
+        }
+    }
     Ok(())
 }
 

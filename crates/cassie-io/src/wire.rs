@@ -34,8 +34,9 @@ impl Writer<'_> {
     fn fs(&mut self, xs: &[f64]) {
         xs.iter().for_each(|&x| self.f(x));
     }
-    fn b(&mut self, x: bool) {
-        self.bytes([u8::from(x)]);
+    /// A C `bool` ([`crate::types::Flag`]): the byte as it is (validation judges it).
+    fn b(&mut self, x: u8) {
+        self.bytes([x]);
     }
     fn u8(&mut self, x: u8) {
         self.bytes([x]);
@@ -77,8 +78,9 @@ impl Reader<'_> {
         out.iter_mut().for_each(|x| *x = self.f());
         out
     }
-    fn b(&mut self) -> bool {
-        self.bytes::<1>()[0] != 0
+    /// A C `bool` ([`crate::types::Flag`]): the raw byte, judged by validation (0 or 1).
+    fn b(&mut self) -> u8 {
+        self.bytes::<1>()[0]
     }
     fn u8(&mut self) -> u8 {
         self.bytes::<1>()[0]

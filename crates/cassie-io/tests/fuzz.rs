@@ -43,16 +43,23 @@ fn run(cases: u32) {
             check_out(&b, &accepted)
         })
         .unwrap();
+    // The mutations must reach the accept path, or the round-trip check above tested nothing.
+    let accepted_mutations = accepted.load(Ordering::Relaxed);
+    assert!(accepted_mutations > 0, "no mutated packet was accepted in {cases} cases");
     // 3. cassie_user_in_t: any length, any bytes.
     let mut runner = TestRunner::new(config);
+    let accepted_in = AtomicU64::new(0);
     runner
         .run(&proptest::collection::vec(any::<u8>(), 0..120), |b| {
             if let Ok(u) = CassieUserIn::decode(&b) {
+                accepted_in.fetch_add(1, Ordering::Relaxed);
                 prop_assert_eq!(CassieUserIn::decode(&u.encode()), Ok(u));
             }
             Ok(())
         })
         .unwrap();
+    // Any 58 bytes with finite torques decode: random lengths hit 58 about once in 120.
+    assert!(accepted_in.load(Ordering::Relaxed) > 0, "no cassie_user_in_t was accepted in {cases} cases");
     eprintln!("fuzz: {} cases per strategy × 3, {} cassie_out_t accepted", cases, accepted.load(Ordering::Relaxed));
 }
 

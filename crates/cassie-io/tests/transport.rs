@@ -295,3 +295,62 @@ fn shm_ends_survive_the_other_ends_restart() {
     r.send_out(&o).unwrap();
     assert_eq!(recv_out(&mut c).unwrap().unwrap().info.status, SeqStatus::First);
 }
+
+/// Every byte value in every C `bool` field ([`cassie_io::Flag`]), through each transport: 0 and
+/// 1 arrive and read as false/true, any other byte is rejected naming the field (never undefined
+/// behaviour: the fields are `u8`, and shared memory is copied out as plain bytes).
+fn every_flag_byte<C: ControllerTransport, R: RobotTransport>(c: &mut C, r: &mut R) {
+    let o = sample_out();
+    let mut n_invalid = 0;
+    for (i, name) in FLAG_NAMES.iter().enumerate() {
+        for v in 0..=255u8 {
+            let mut bad = o;
+            *bad.flags_mut()[i] = v;
+            r.send_out(&bad).unwrap();
+            match (v, recv_out(c)) {
+                (0 | 1, Ok(Some(got))) => {
+                    assert_eq!(got.msg.flags()[i], v, "{name}");
+                    if *name == "isCalibrated" {
+                        assert_eq!(got.msg.calibrated(), v == 1);
+                    }
+                }
+                (_, Err(TransportError::Invalid { error: DecodeError::BadFlag { field, value }, .. })) if v > 1 => {
+                    assert_eq!((field.name, value), (*name, v));
+                    n_invalid += 1;
+                }
+                (_, other) => panic!("{name} = {v:#04x}: {other:?}"),
+            }
+        }
+    }
+    assert_eq!(n_invalid, FLAG_NAMES.len() * 254);
+    assert_eq!(c.stats().invalid, n_invalid as u64);
+}
+
+#[test]
+fn every_byte_in_every_flag_mock_shm_udp() {
+    let (mut c, mut r) = mock::pair();
+    every_flag_byte(&mut c, &mut r);
+    let (mut c, mut r) = shm_pair();
+    every_flag_byte(&mut c, &mut r);
+    let (mut c, mut r) = udp_pair();
+    every_flag_byte(&mut c, &mut r);
+}
+
+#[test]
+fn an_imu_field_judged_per_field_does_not_reject_the_packet() {
+    let (mut c, mut r) = mock::pair();
+    c.set_limits(OutLimits { imu_per_field: true, ..OutLimits::default() });
+    let mut o = sample_out();
+    o.pelvis.vector_nav.linear_acceleration = [0.0, 0.0, 200.0];
+    o.pelvis.vector_nav.angular_velocity[1] = f64::NAN;
+    r.send_out(&o).unwrap();
+    let got = recv_out(&mut c).unwrap().unwrap().msg;
+    let check = validate_imu(&got, &OutLimits::default());
+    assert!(matches!(check.accel, Err(DecodeError::OutOfRange { field, .. }) if field.name == "pelvis.vectorNav.linearAcceleration"));
+    assert!(matches!(check.gyro, Err(DecodeError::NonFinite { field, .. }) if field.to_string() == "pelvis.vectorNav.angularVelocity[1]"));
+    assert_eq!((check.orientation, check.aux), (Ok(()), Ok(())));
+    // The default (strict) limits reject the same packet.
+    let (mut c, mut r) = mock::pair();
+    r.send_out(&o).unwrap();
+    assert!(matches!(recv_out(&mut c), Err(TransportError::Invalid { .. })));
+}

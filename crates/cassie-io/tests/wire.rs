@@ -58,7 +58,7 @@ fn vector_b_spot_checks_and_decode() {
     assert_eq!(o.pelvis.target_pc.task_execution_time, 0.00019999999494757503);
     assert_eq!(o.messages, [635, 0, 0, 0]);
     assert_eq!(o.pelvis.vector_nav.vpe_status, 0x1234);
-    assert!(o.is_calibrated);
+    assert!(o.calibrated());
 }
 
 /// One field at a time with the marker 1.1f (cdcc8c3f) at the spec's offsets (§2.1).
@@ -112,23 +112,23 @@ fn integer_and_bool_offsets_match_the_spec_table() {
         (0, &[0xff, 0xff, 0xff, 0x7f], |o| o.pelvis.target_pc.ether_cat_status[0] = i32::MAX),
         (24 + 20 * 4, &[1, 2, 3, 4], |o| o.pelvis.target_pc.ether_cat_notifications[20] = 0x0403_0201),
         (112, &[3, 0, 0, 0], |o| o.pelvis.target_pc.overload_counter = 3),
-        (120, &[1], |o| o.pelvis.battery.data_good = true),
-        (193, &[1], |o| o.pelvis.radio.radio_receiver_signal_good = true),
-        (194, &[1], |o| o.pelvis.radio.receiver_medulla_signal_good = true),
-        (259, &[1], |o| o.pelvis.vector_nav.data_good = true),
+        (120, &[1], |o| o.pelvis.battery.data_good = 1),
+        (193, &[1], |o| o.pelvis.radio.radio_receiver_signal_good = 1),
+        (194, &[1], |o| o.pelvis.radio.receiver_medulla_signal_good = 1),
+        (259, &[1], |o| o.pelvis.vector_nav.data_good = 1),
         (260, &[0x34, 0x12], |o| o.pelvis.vector_nav.vpe_status = 0x1234),
         (322, &[7], |o| o.pelvis.medulla_counter = 7),
         (323, &[0x9f, 0], |o| o.pelvis.medulla_cpu_load = 159),
-        (325, &[1], |o| o.pelvis.bleeder_state = true),
-        (326, &[1], |o| o.pelvis.left_reed_switch_state = true),
-        (327, &[1], |o| o.pelvis.right_reed_switch_state = true),
+        (325, &[1], |o| o.pelvis.bleeder_state = 1),
+        (326, &[1], |o| o.pelvis.left_reed_switch_state = 1),
+        (327, &[1], |o| o.pelvis.right_reed_switch_state = 1),
         (332, &[0x37, 0x06], |o| o.left_leg.hip_roll_drive.status_word = 0x0637),
         (332 + 174, &[9], |o| o.left_leg.medulla_counter = 9),
         (332 + 175, &[0x5e, 0], |o| o.left_leg.medulla_cpu_load = 94),
-        (332 + 177, &[1], |o| o.left_leg.reed_switch_state = true),
+        (332 + 177, &[1], |o| o.left_leg.reed_switch_state = 1),
         (510 + 120, &[0x37, 0x06], |o| o.right_leg.foot_drive.status_word = 0x0637),
-        (510 + 177, &[1], |o| o.right_leg.reed_switch_state = true),
-        (688, &[1], |o| o.is_calibrated = true),
+        (510 + 177, &[1], |o| o.right_leg.reed_switch_state = 1),
+        (688, &[1], |o| o.is_calibrated = 1),
         (689 + 6, &[0x7b, 0x02], |o| o.messages[3] = 635),
     ];
     for &(off, want, set) in cases {
@@ -142,10 +142,16 @@ fn integer_and_bool_offsets_match_the_spec_table() {
 }
 
 #[test]
-fn any_nonzero_byte_is_true_and_lengths_are_checked() {
+fn a_bool_byte_other_than_0_or_1_is_rejected_and_lengths_are_checked() {
     let mut b = hex(VECTOR_B);
     b[688] = 0x80;
-    assert!(CassieOut::decode_unchecked(b.as_slice().try_into().unwrap()).is_calibrated);
+    // Kept raw by the unchecked decode (a u8, so no undefined behaviour), never read as true...
+    let raw = CassieOut::decode_unchecked(b.as_slice().try_into().unwrap());
+    assert_eq!((raw.is_calibrated, raw.calibrated()), (0x80, false));
+    // ...and rejected by the checked one, naming the field and the byte.
+    let e = CassieOut::decode(&b).unwrap_err();
+    assert_eq!(e, DecodeError::BadFlag { field: Field { name: "isCalibrated", index: None }, value: 0x80 });
+    assert_eq!(e.to_string(), "isCalibrated is a bool but holds the byte 0x80 (only 0 or 1 are valid)");
     for n in [0, 1, 696, 698, 699] {
         let v = vec![0u8; n];
         assert_eq!(CassieOut::decode(&v), Err(DecodeError::WrongLength { expected: 697, got: n }));
@@ -180,15 +186,15 @@ const BOOL_OFFSETS: [usize; 10] = [120, 193, 194, 259, 325, 326, 327, 509, 687, 
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(2000))]
-    /// bytes → struct → bytes is the identity except for bool normalisation (non-zero → 1) and
-    /// the quiet bit of signalling NaNs (x86 sets it when widening f32 → f64).
+    /// bytes → struct → bytes is the identity (bool bytes are kept raw: validation judges them)
+    /// except for the quiet bit of signalling NaNs (x86 sets it when widening f32 → f64).
     #[test]
     fn bytes_round_trip(b in proptest::collection::vec(any::<u8>(), 697)) {
         let arr: [u8; 697] = b.clone().try_into().unwrap();
         let b2 = CassieOut::decode_unchecked(&arr).encode();
         for i in 0..697 {
             if BOOL_OFFSETS.contains(&i) {
-                prop_assert_eq!(b2[i], u8::from(b[i] != 0));
+                prop_assert_eq!(b2[i], b[i]);
             } else if b2[i] != b[i] {
                 prop_assert_eq!(b2[i] ^ b[i], 0x40, "byte {}", i);
             }

@@ -43,6 +43,13 @@ pub fn pair() -> (MockController, MockRobot) {
     )
 }
 
+impl MockController {
+    /// Replaces the value checks applied to received robot-out.
+    pub fn set_limits(&mut self, limits: OutLimits) {
+        self.limits = limits;
+    }
+}
+
 impl ControllerTransport for MockController {
     fn send_user_in(&mut self, u: &CassieUserIn) -> Result<(), TransportError> {
         let h = self.link.next_out();

@@ -10,9 +10,11 @@
 //! with owner-only permissions (mode 0600 on this machine, checked by
 //! `tests/transport.rs::shm_segments_are_owner_only`), so only processes of the running user can
 //! open the services. Names are global on the machine: use a unique prefix per robot/test.
-// ZeroCopySend's derive expands to an `unsafe impl` of a marker trait on `#[repr(C)]` messages
-// made only of other ZeroCopySend, heap-free types.
-#![allow(unsafe_code)]
+//!
+//! **Soundness**: a subscriber copies each sample out of memory that any process of the user can
+//! write. Every field of [`RobotOutMsg`] and [`RobotInMsg`] is an integer or a float (C `bool`s
+//! are [`crate::types::Flag`] bytes, validated after the copy), so any bytes there are a valid
+//! Rust value: no undefined behaviour, only a validation error.
 
 use super::{ControllerTransport, Link, LinkStats, Received, RobotTransport, SetupError, TransportError};
 use crate::seq::PacketHeader;
@@ -25,6 +27,8 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 
 /// Robot → controller sample.
 #[repr(C)]
+// The ZeroCopySend derive is an `unsafe impl` of a marker trait: sound for this `#[repr(C)]`
+// message of integers and floats only (no pointers, no heap).
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 pub struct RobotOutMsg {
     /// Agility header.
