@@ -88,7 +88,8 @@ pub struct Args {
     /// (the controller keeps running in place; not a damping trip).
     #[arg(long, default_value_t = 500.0)]
     pub command_timeout_ms: f64,
-    /// Command bounds (with --command-source service).
+    /// Command bounds (with --command-source service; a --speed/--lateral/--yaw-rate command is
+    /// checked against them too).
     #[command(flatten)]
     pub command_limits: CommandLimitArgs,
     /// Constant sagittal speed command (m/s) instead of the radio sticks (not with

@@ -89,6 +89,7 @@ pub struct CommandLatch {
     pub counters: CommandCounters,
     /// Log name of the last rejection ("" if none).
     pub last_rejected: &'static str,
+    rejected_last: bool,
 }
 
 /// Whether [`CommandLatch::velocity`] crossed the timeout on this call.
@@ -113,6 +114,7 @@ impl CommandLatch {
             timed_out: true,
             counters: CommandCounters::default(),
             last_rejected: "",
+            rejected_last: false,
         }
     }
 
@@ -132,6 +134,7 @@ impl CommandLatch {
         match verdict {
             Ok(c) => {
                 self.last_seq = Some(c.seq);
+                self.rejected_last = false;
                 self.latched = c.velocities();
                 self.last_accept_s = Some(now_s);
                 self.counters.accepted += 1;
@@ -148,6 +151,13 @@ impl CommandLatch {
         self.counters.rejected += 1;
         self.counters.stale += u64::from(matches!(r, CommandReject::StaleSeq { .. }));
         self.last_rejected = r.as_str();
+        self.rejected_last = true;
+    }
+
+    /// The last command received was rejected (no command accepted since): the latched one,
+    /// the last valid command, is in use. Reported in the status ([`cassie_io::status::FLAG_COMMAND_REJECTED`]).
+    pub fn last_was_rejected(&self) -> bool {
+        self.rejected_last
     }
 
     /// The velocity command at `now_s` (m/s, m/s, rad/s): the latched one, or zero once no

@@ -13,7 +13,10 @@
 pub mod cli;
 pub mod command;
 pub mod heel;
+pub mod imu;
+pub mod panic_guard;
 pub mod records;
+pub mod rt;
 pub mod robot;
 pub mod robot_config;
 pub mod run;

@@ -17,6 +17,12 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
+/// The robot-out checks: the transports leave the IMU to the robot stack, which judges it per
+/// field (`cassie_robot::imu`).
+fn out_limits(args: &Args) -> cassie_io::OutLimits {
+    cassie_io::OutLimits { position_margin: args.position_margin, imu_per_field: true, ..cassie_io::OutLimits::default() }
+}
+
 fn build(args: &Args) -> Result<Robot, String> {
     let settings = ControllerSettings::from_file(&args.settings).map_err(|e| format!("{}: {e}", args.settings.display()))?;
     let cassie = dynamics::Cassie::shipped().map_err(|e| format!("model: {e}"))?;
@@ -51,7 +57,14 @@ fn build(args: &Args) -> Result<Robot, String> {
             }
             CommandSource::Service(CommandSettings { limits, timeout_s: args.command_timeout_ms * 1e-3 })
         }
-        (CommandSourceKind::Radio, Some(vx)) => CommandSource::Constant([vx, args.lateral, args.yaw_rate]),
+        (CommandSourceKind::Radio, Some(vx)) => {
+            // The same check as an operator's command: a typo such as `--speed 50` is refused here.
+            let limits = args.command_limits.limits()?;
+            cassie_io::validate_command(&cassie_io::CommandMsg::velocity(0, vx, args.lateral, args.yaw_rate), &limits).map_err(|e| {
+                format!("--speed/--lateral/--yaw-rate: {e} (bounds: --command-vx-range, --command-vy-max, --command-yaw-rate-max)")
+            })?;
+            CommandSource::Constant([vx, args.lateral, args.yaw_rate])
+        }
         (CommandSourceKind::Radio, None) => CommandSource::Radio([args.radio_scale[0], args.radio_scale[1], args.radio_scale[2]]),
     };
     let offsets = match Some(&args.robot_config).filter(|p| p.as_os_str() != "none") {
@@ -74,7 +87,7 @@ fn build(args: &Args) -> Result<Robot, String> {
         }
         None => None,
     };
-    let cfg = RobotConfig { safety, command, deadline_ns: (args.deadline_us * 1000.0) as u64, offsets };
+    let cfg = RobotConfig { safety, command, deadline_ns: (args.deadline_us * 1000.0) as u64, offsets, out_limits: out_limits(args) };
     let mut robot = Robot::new(controller, estimator, cfg, logs);
     if let CommandSource::Service(s) = command {
         let settings = ShmSettings::with_prefix(args.shm_prefix.clone());
@@ -91,6 +104,7 @@ fn summary(
     link: cassie_io::LinkStats,
     log: Option<Result<u64, String>>,
     status: Option<StatusStats>,
+    rt: &str,
 ) -> String {
     let s = robot.histogram.summary();
     let c = robot.counters;
@@ -108,7 +122,7 @@ fn summary(
 \"packets\":{},\"bad\":{},\"invalid\":{},\"seq_bad\":{},\"estimator_bad\":{},\"controller_ticks\":{},\"qp_fallback\":{},\"clamped\":{},\
 \"watchdog\":{},\"damping_packets\":{},\"transport_errors\":{},\"link\":{{\"received\":{},\"lost\":{},\"superseded\":{},\"invalid\":{},\"repeated\":{},\"stale\":{}}},\
 \"commands\":{{\"accepted\":{},\"rejected\":{},\"stale\":{},\"timeouts\":{},\"rearm_requests\":{},\"damp_requests\":{},\"errors\":{},\"last_rejected\":\"{}\"}},\
-\"last_invalid\":\"{}\",\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{},\"status\":{}}}",
+\"last_invalid\":\"{}\",\"bad_fields\":{},\"imu_repaired\":{},\"events\":{},\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{},\"status\":{},\"rt\":{}}}",
         stats.ended_by,
         s.n,
         s.median_us,
@@ -143,15 +157,25 @@ fn summary(
         c.command_errors,
         robot.commands.last_rejected,
         robot.last_invalid,
+        robot.bad_fields.to_json(),
+        c.imu_repaired,
+        robot.events.total,
         robot.supervisor.damping().map_or("", |r| r.as_str()),
         robot.time(),
         log,
-        status
+        status,
+        rt
     )
+}
+
+fn rt_json() -> String {
+    String::from("null")
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    // A panic on any thread ends the loop through the damping sequence (exit code 3).
+    cassie_robot::panic_guard::install();
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&stop)) {
@@ -188,7 +212,7 @@ fn main() -> ExitCode {
         }
     };
     let ls = LoopSettings { duration: args.duration.map(Duration::from_secs_f64), ..LoopSettings::default() };
-    let limits = cassie_io::OutLimits { position_margin: args.position_margin, ..cassie_io::OutLimits::default() };
+    let limits = out_limits(&args);
     let (stats, link) = match args.transport {
         TransportKind::Shm => match ShmController::new(&ShmSettings::with_prefix(args.shm_prefix.clone())) {
             Ok(mut l) => {
@@ -223,6 +247,6 @@ fn main() -> ExitCode {
         thread.finish()
     });
     let log = robot.finish_log();
-    println!("{}", summary(&robot, &stats, link, log, status));
-    ExitCode::SUCCESS
+    println!("{}", summary(&robot, &stats, link, log, status, &rt_json()));
+    ExitCode::from(cassie_robot::run::exit_code(&stats))
 }

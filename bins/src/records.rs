@@ -145,3 +145,35 @@ impl LogRecord for Timing {
             .end();
     }
 }
+
+/// Safety events kept in memory by [`EventRing`].
+pub const EVENT_RING: usize = 64;
+
+/// The last [`EVENT_RING`] safety events in memory, next to the log (tests read them; the exit
+/// summary reports the total). Fixed capacity, no heap.
+#[derive(Clone, Copy, Debug)]
+pub struct EventRing {
+    buf: [SafetyEvent; EVENT_RING],
+    /// Events pushed since construction.
+    pub total: u64,
+}
+
+impl Default for EventRing {
+    fn default() -> Self {
+        Self { buf: [SafetyEvent { t: 0.0, event: "", reason: "" }; EVENT_RING], total: 0 }
+    }
+}
+
+impl EventRing {
+    /// Appends one event (overwriting the oldest when full).
+    pub fn push(&mut self, e: SafetyEvent) {
+        self.buf[(self.total % EVENT_RING as u64) as usize] = e;
+        self.total += 1;
+    }
+
+    /// The events pushed after the first `since` (oldest first; at most the last [`EVENT_RING`]).
+    pub fn since(&self, since: u64) -> impl Iterator<Item = SafetyEvent> + '_ {
+        let from = since.max(self.total.saturating_sub(EVENT_RING as u64));
+        (from..self.total).map(|k| self.buf[(k % EVENT_RING as u64) as usize])
+    }
+}

@@ -1,17 +1,22 @@
-//! One robot-out packet in, one user-in out: heel solve, estimator (2 kHz), controller (1 kHz),
-//! supervisor, clamp. Allocation-free after the first packet (the estimator reset allocates a
-//! kinematics scratch once), besides the one allocation per QP solve inside Clarabel.
+//! One robot-out packet in, one user-in out: heel solve, IMU per field ([`crate::imu`]),
+//! estimator (2 kHz), controller (1 kHz), supervisor, clamp. Allocation-free after the first
+//! packet (the estimator reset allocates a kinematics scratch once), besides Clarabel's one
+//! allocation per QP solve, which the binary serves from its real-time pool ([`crate::rt`]).
 
 use crate::command::{CommandLatch, CommandReject, CommandSettings, TimeoutChange};
 use crate::heel::HeelSolver;
-use crate::records::{RobotTick, SafetyEvent, Timing};
+use crate::imu::{FieldCounts, IMU_BAD_LIMIT, ImuGuard};
+use crate::records::{EventRing, RobotTick, SafetyEvent, Timing};
 use crate::safety::{DampReason, Mode, PacketFacts, SafetySettings, Supervisor, clamp_torques, damping_torques};
 use crate::status::StatusSlot;
 use crate::timing::Histogram;
 use cassie_io::model::{MEASURED, MOTOR_JOINT, NUM_MOTORS};
-use cassie_io::status::{FLAG_COMMAND_SERVICE, FLAG_CONTACT_LEFT, FLAG_CONTACT_RIGHT, FLAG_GOOD};
+use cassie_io::status::{FLAG_COMMAND_REJECTED, FLAG_COMMAND_SERVICE, FLAG_CONTACT_LEFT, FLAG_CONTACT_RIGHT, FLAG_GOOD};
 use cassie_io::transport::command::COMMAND_QUEUE;
-use cassie_io::{CassieOut, CassieUserIn, CommandReceiver, HeaderInfo, JointOffsets, Received, SeqStatus, StatusMsg, TransportError};
+use cassie_io::{
+    CassieOut, CassieUserIn, CommandReceiver, DecodeError, HeaderInfo, JointOffsets, OutLimits, Received, SeqStatus, StatusMsg,
+    TransportError, validate_imu,
+};
 use controller::{Controller, TickRecord};
 use dynamics::{Data, forward_kinematics, point_position};
 use estimator::{EstimatorOutput, EstimatorStatus, SensorSample, StateEstimator};
@@ -86,6 +91,8 @@ pub struct Counters {
     pub damping_packets: u64,
     /// Command-service receive errors other than invalid commands.
     pub command_errors: u64,
+    /// Packets whose gyro or accelerometer was clipped or held ([`crate::imu`]).
+    pub imu_repaired: u64,
 }
 
 /// Static configuration of [`Robot`].
@@ -99,6 +106,9 @@ pub struct RobotConfig {
     pub deadline_ns: u64,
     /// Per-robot joint calibration offsets (rad), applied to every robot-out packet.
     pub offsets: JointOffsets,
+    /// The IMU's bounds for [`cassie_io::validate_imu`] (the transports should use the same
+    /// limits with `imu_per_field` set, so that a bad IMU field reaches [`crate::imu`]).
+    pub out_limits: OutLimits,
 }
 
 /// The robot-side control stack.
@@ -133,6 +143,11 @@ pub struct Robot {
     pub last_invalid: &'static str,
     status: Option<StatusSlot>,
     status_msg: StatusMsg,
+    imu: ImuGuard,
+    /// Bad fields by name: invalid packets' fields and repaired IMU fields.
+    pub bad_fields: FieldCounts,
+    /// The last safety events, in memory.
+    pub events: EventRing,
 }
 
 /// Packets between refreshes of the status's latency quantiles (a pass over the histogram).
@@ -152,6 +167,8 @@ impl Robot {
     /// Builds the stack (allocates).
     pub fn new(controller: Controller, estimator: StateEstimator, cfg: RobotConfig, logs: Option<Logs>) -> Self {
         let heel = HeelSolver::new(controller.cassie());
+        let ekf = &estimator.settings().ekf;
+        let imu = ImuGuard::new(&cfg.out_limits, ekf.max_gyro, ekf.max_accel, IMU_BAD_LIMIT);
         Self {
             controller,
             estimator,
@@ -181,6 +198,9 @@ impl Robot {
             last_invalid: "",
             status: None,
             status_msg: StatusMsg::default(),
+            imu,
+            bad_fields: FieldCounts::default(),
+            events: EventRing::default(),
         }
     }
 
@@ -189,14 +209,16 @@ impl Robot {
     }
 
     /// Logs a safety event.
-    pub fn event(&self, event: &'static str, reason: Option<DampReason>) {
+    pub fn event(&mut self, event: &'static str, reason: Option<DampReason>) {
         self.event_str(event, reason.map_or("", DampReason::as_str));
     }
 
     /// Logs a safety event with a free-form (static) reason, e.g. a command field name.
-    fn event_str(&self, event: &'static str, reason: &'static str) {
+    fn event_str(&mut self, event: &'static str, reason: &'static str) {
+        let e = SafetyEvent { t: self.t, event, reason };
+        self.events.push(e);
         if let Some(l) = &self.logs {
-            l.safety.log(self.log_ns(), &SafetyEvent { t: self.t, event, reason });
+            l.safety.log(self.log_ns(), &e);
         }
     }
 
@@ -236,7 +258,8 @@ impl Robot {
         s.flags = flag(matches!(self.cfg.command, CommandSource::Service(_)), FLAG_COMMAND_SERVICE)
             | flag(contacts[0], FLAG_CONTACT_LEFT)
             | flag(contacts[1], FLAG_CONTACT_RIGHT)
-            | flag(good, FLAG_GOOD);
+            | flag(good, FLAG_GOOD)
+            | flag(self.commands.last_was_rejected(), FLAG_COMMAND_REJECTED);
         if let Some(slot) = &self.status {
             slot.store(s);
         }
@@ -344,9 +367,12 @@ impl Robot {
             Incoming::Invalid(info, err) => {
                 self.counters.invalid += 1;
                 self.last_invalid = match err {
-                    cassie_io::DecodeError::WrongLength { .. } => "length",
-                    cassie_io::DecodeError::NonFinite { field, .. } | cassie_io::DecodeError::OutOfRange { field, .. } => field.name,
+                    DecodeError::WrongLength { .. } => "length",
+                    DecodeError::NonFinite { field, .. } | DecodeError::OutOfRange { field, .. } | DecodeError::BadFlag { field, .. } => {
+                        field.name
+                    }
                 };
+                self.bad_fields.add(self.last_invalid);
                 (info, None)
             }
         };
@@ -373,8 +399,8 @@ impl Robot {
         let mut max_rate = 0.0f64;
         if let (Some(o), true) = (out.as_ref(), good) {
             let radio = &o.pelvis.radio;
-            motors_enabled = radio.channel[8] == 1.0 && radio.radio_receiver_signal_good && radio.receiver_medulla_signal_good;
-            calibrated = o.is_calibrated;
+            motors_enabled = radio.channel[8] == 1.0 && radio.signals_good();
+            calibrated = o.calibrated();
             critical_code = o.messages.iter().any(|&c| (600..700).contains(&c));
             drive_fault = o.motors().iter().any(|d| d.status_word & (1 << 3) != 0);
             let mut js = o.joint_state_with_offsets(&self.cfg.offsets);
@@ -393,24 +419,35 @@ impl Robot {
                 }
             }
             let imu = o.imu();
-            if !self.initialized {
+            let check = validate_imu(o, &self.cfg.out_limits);
+            for c in [check.gyro, check.accel, check.orientation, check.aux] {
+                if let Err(DecodeError::NonFinite { field, .. } | DecodeError::OutOfRange { field, .. }) = c {
+                    self.bad_fields.add(field.name);
+                }
+            }
+            let imu_s = self.imu.apply(imu.gyro, imu.accel, &check);
+            self.counters.imu_repaired += u64::from(imu_s.gyro_bad || imu_s.accel_bad);
+            if !self.initialized && imu_s.orientation_ok && imu_s.usable {
                 self.initialize(&js.position, &js.velocity, imu.orientation_wxyz);
             }
-            let sample = SensorSample {
-                t: self.t,
-                gyro: Vector3::from(imu.gyro),
-                accel: Vector3::from(imu.accel),
-                joint_position: js.position,
-                joint_velocity: js.velocity,
-            };
-            let e = self.estimator.step(&sample, None);
-            est_status = e.status.as_str();
-            let est_ok = e.status.is_ok() || matches!(e.status, EstimatorStatus::RejectedDt(estimator::DtFault::TooLarge));
-            if !est_ok {
-                self.counters.estimator_bad += 1;
+            good = heel.ok && imu_s.usable && self.initialized;
+            if self.initialized {
+                let sample = SensorSample {
+                    t: self.t,
+                    gyro: Vector3::from(imu_s.gyro),
+                    accel: Vector3::from(imu_s.accel),
+                    joint_position: js.position,
+                    joint_velocity: js.velocity,
+                };
+                let e = self.estimator.step(&sample, None);
+                est_status = e.status.as_str();
+                let est_ok = e.status.is_ok() || matches!(e.status, EstimatorStatus::RejectedDt(estimator::DtFault::TooLarge));
+                if !est_ok {
+                    self.counters.estimator_bad += 1;
+                }
+                good &= est_ok;
+                self.est = Some(e);
             }
-            good = heel.ok && est_ok;
-            self.est = Some(e);
             self.command = self.command_for(o, t_in);
         }
         if !good {
@@ -521,16 +558,17 @@ impl Robot {
         let tau =
             if age <= s.stale_damping_s { damping_torques(&self.motor_velocity, s.damping_gain, s.damping_cap) } else { [0.0; NUM_MOTORS] };
         self.counters.damping_packets += 1;
+        let rec = RobotTick {
+            t: self.t,
+            mode: Mode::Damping as u8,
+            reason: reason.as_str(),
+            seq: "silence",
+            torque: tau,
+            motor_velocity: self.motor_velocity,
+            ..RobotTick::EMPTY
+        };
+        self.last_record = rec;
         if let Some(l) = &self.logs {
-            let rec = RobotTick {
-                t: self.t,
-                mode: Mode::Damping as u8,
-                reason: reason.as_str(),
-                seq: "silence",
-                torque: tau,
-                motor_velocity: self.motor_velocity,
-                ..RobotTick::EMPTY
-            };
             l.robot.log(self.log_ns(), &rec);
         }
         let now_ev = (Mode::Damping, Some(reason));
@@ -565,6 +603,16 @@ impl Robot {
     /// The estimator's latest output (None before the first good packet).
     pub fn estimate(&self) -> Option<EstimatorOutput> {
         self.est
+    }
+
+    /// The record of the last packet (mode, reason, torques sent, …), as logged on `/robot/tick`.
+    pub fn last_tick(&self) -> RobotTick {
+        self.last_record
+    }
+
+    /// The motor velocities of the last good packet (rad/s, joint side, motor order).
+    pub fn motor_velocity(&self) -> [f64; NUM_MOTORS] {
+        self.motor_velocity
     }
 
     /// The velocity command of the last good packet (vx, vy m/s, yaw rate rad/s).

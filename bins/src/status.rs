@@ -30,7 +30,13 @@ impl StatusSlot {
                 *g = *s;
                 true
             }
-            Err(_) => false,
+            // A panic while the lock was held (the publisher thread): the content is plain data,
+            // still the operators' best view, so keep storing.
+            Err(std::sync::TryLockError::Poisoned(p)) => {
+                *p.into_inner() = *s;
+                true
+            }
+            Err(std::sync::TryLockError::WouldBlock) => false,
         }
     }
 
@@ -132,12 +138,12 @@ impl StatusThread {
 
 /// `s` as one JSON object (names for the codes and flags), as `cassie-command --status` prints it.
 pub fn status_json(s: &StatusMsg) -> String {
-    use cassie_io::status::{FLAG_COMMAND_SERVICE, FLAG_CONTACT_LEFT, FLAG_CONTACT_RIGHT, FLAG_GOOD};
+    use cassie_io::status::{FLAG_COMMAND_REJECTED, FLAG_COMMAND_SERVICE, FLAG_CONTACT_LEFT, FLAG_CONTACT_RIGHT, FLAG_GOOD};
     format!(
         "{{\"seq\":{},\"t\":{:.4},\"mode\":\"{}\",\"reason\":\"{}\",\"command\":[{},{},{}],\"packets\":{},\"bad\":{},\
 \"watchdog\":{},\"controller_ticks\":{},\"qp_fallback\":{},\"commands_accepted\":{},\"commands_rejected\":{},\
 \"latency_median_us\":{:.1},\"latency_p999_us\":{:.1},\"deadline_misses\":{},\"command_service\":{},\"contacts\":[{},{}],\
-\"good\":{},\"final\":{}}}",
+\"good\":{},\"command_rejected\":{},\"final\":{}}}",
         s.seq,
         s.t,
         s.mode_name(),
@@ -159,6 +165,7 @@ pub fn status_json(s: &StatusMsg) -> String {
         s.has(FLAG_CONTACT_LEFT),
         s.has(FLAG_CONTACT_RIGHT),
         s.has(FLAG_GOOD),
+        s.has(FLAG_COMMAND_REJECTED),
         s.has(FLAG_FINAL),
     )
 }

@@ -64,6 +64,7 @@ fn measure(command: CommandSource, commands: Option<(CommandSubscriber, CommandP
         command,
         deadline_ns: 400_000,
         offsets: cassie_io::JointOffsets::ZERO,
+        out_limits: cassie_io::OutLimits { imu_per_field: true, ..cassie_io::OutLimits::default() },
     };
     let mut robot = Robot::new(controller, estimator, cfg, Some(logs));
     // The status for operators is updated after every packet (its publisher thread is not needed:

@@ -35,6 +35,7 @@ fn rig(timeout_s: f64, offsets: JointOffsets) -> Rig {
         command: CommandSource::Service(CommandSettings { limits, timeout_s }),
         deadline_ns: 400_000,
         offsets,
+        out_limits: cassie_io::OutLimits { imu_per_field: true, ..cassie_io::OutLimits::default() },
     };
     let mut robot = Robot::new(controller, estimator, cfg, None);
     let (tx, rx) = mock_pair(limits);
