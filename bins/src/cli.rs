@@ -134,6 +134,15 @@ pub struct Args {
     /// Stop after this many seconds (tests); otherwise run until SIGINT/SIGTERM.
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Size of the control thread's real-time allocation pool (MiB; TLSF, faulted in and locked
+    /// at start-up). The loop's only allocations (Clarabel's 404 B per solve, iceoryx2's 48 B per
+    /// send) come from it; the exit summary's `rt` reports its use.
+    #[arg(long, default_value_t = 8)]
+    pub rt_pool_mib: usize,
+    /// Do not `mlockall` the process (by default every page is locked in RAM at start-up; a
+    /// failure is reported and the binary runs on).
+    #[arg(long)]
+    pub no_mlockall: bool,
     /// Publish the status for operators (`{shm-prefix}/status`: mode, damping reason, command,
     /// counters, latency) every this many ms, from a thread of its own; 0 turns it off.
     #[arg(long, default_value_t = 20.0)]

@@ -168,8 +168,27 @@ fn summary(
     )
 }
 
+/// Every allocation of the loop's thread comes from the real-time pool (`cassie_robot::rt`).
+#[global_allocator]
+static ALLOC: cassie_robot::rt::RtAllocator<std::alloc::System> = cassie_robot::rt::RtAllocator::new(std::alloc::System);
+
 fn rt_json() -> String {
-    String::from("null")
+    cassie_robot::rt::stats().to_json()
+}
+
+/// Real-time set-up of the loop's thread (this one): the pool, `mlockall`, the stack pre-faulted.
+fn rt_setup(args: &Args) -> Result<(), String> {
+    if args.rt_pool_mib == 0 {
+        return Err("--rt-pool-mib must be ≥ 1".into());
+    }
+    cassie_robot::rt::init_pool(args.rt_pool_mib << 20);
+    if !args.no_mlockall
+        && let Err(e) = cassie_robot::rt::lock_memory()
+    {
+        eprintln!("cassie-control: warning: {e} (pages may be swapped or faulted in the loop; run with CAP_IPC_LOCK)");
+    }
+    cassie_robot::rt::prefault_stack();
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -212,13 +231,19 @@ fn main() -> ExitCode {
         }
     };
     let ls = LoopSettings { duration: args.duration.map(Duration::from_secs_f64), ..LoopSettings::default() };
+    if let Err(e) = rt_setup(&args) {
+        eprintln!("cassie-control: {e}");
+        return ExitCode::FAILURE;
+    }
     let limits = out_limits(&args);
     let (stats, link) = match args.transport {
         TransportKind::Shm => match ShmController::new(&ShmSettings::with_prefix(args.shm_prefix.clone())) {
             Ok(mut l) => {
                 l.set_limits(limits);
                 eprintln!("cassie-control: shm services {}/robot_out, {}/robot_in; running", args.shm_prefix, args.shm_prefix);
+                cassie_robot::rt::enter();
                 let s = run(&mut robot, &mut l, &ls, &stop);
+                cassie_robot::rt::leave();
                 (s, cassie_io::ControllerTransport::stats(&l))
             }
             Err(e) => {
@@ -232,7 +257,9 @@ fn main() -> ExitCode {
                 Ok(mut l) => {
                     l.set_limits(limits);
                     eprintln!("cassie-control: udp {} ↔ {}; running", args.udp_local, args.udp_robot);
+                    cassie_robot::rt::enter();
                     let s = run(&mut robot, &mut l, &ls, &stop);
+                    cassie_robot::rt::leave();
                     (s, cassie_io::ControllerTransport::stats(&l))
                 }
                 Err(e) => {

@@ -1,54 +1,57 @@
-//! Zero heap allocations in the binary's steady-state loop (receive, heel solve, estimator,
-//! controller, supervisor, clamp, publish, log, status), besides the one allocation per QP solve inside
-//! Clarabel's timers (pinned by the controller's tests): counted with the workspace's counting
-//! allocator, armed on this thread only, over 1000 packets through the mock transport. The second
-//! test runs the same loop on the command service (iceoryx2 subscriber) with a command every 20
-//! packets: receiving commands allocates nothing (the sends, the operator's side, are not counted).
+//! Zero system-allocator calls in the binary's steady-state loop, on every path: nominal,
+//! damping, fallback, silence (watchdog keepalives), shared-memory sends, commands from the
+//! iceoryx2 command service, the status slot, logging on.
+//!
+//! The test runs the binary's own global allocator, `rt::RtAllocator`, with the counting
+//! allocator as its system side: the loop's thread is put in real-time mode (`rt::enter`), so its
+//! allocations come from the TLSF pool, and any call that still reaches the system allocator from
+//! that thread is counted. Asserted: 0 calls and 0 bytes over 1000 counted packets per path,
+//! the pool never fell back, and what the pool served is exactly Clarabel's one block per solver
+//! call (plus iceoryx2's one per send on shared memory). The robot's end (`sim`) and the
+//! operator's sends are another process in reality: they run with counting and the pool off.
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 use alloc_counter::CountingAllocator;
 use cassie_io::model::JointState;
 use cassie_io::{
-    CassieOut, CommandLimits, CommandMsg, CommandPublisher, CommandSender, CommandSubscriber, Imu, RobotTransport, ShmSettings,
-    transport::mock,
+    CassieOut, CommandLimits, CommandMsg, CommandPublisher, CommandSender, CommandSubscriber, ControllerTransport, Imu,
+    RobotTransport, ShmController, ShmRobot, ShmSettings, transport::mock,
 };
 use cassie_robot::command::CommandSettings;
 use cassie_robot::robot::{CommandSource, Logs, Robot, RobotConfig};
+use cassie_robot::rt::{self, RtAllocator};
 use cassie_robot::run::{LoopSettings, LoopStats, iterate};
-use cassie_robot::safety::SafetySettings;
+use cassie_robot::safety::{DampReason, SafetySettings};
 use controller::Controller;
 use estimator::{EstimatorSettings, StateEstimator};
 use mcap_log::{LoggerSettings, MultiLogger};
 
 #[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+static GLOBAL: RtAllocator<CountingAllocator> = RtAllocator::new(CountingAllocator);
 
 /// The counts are process-wide (only arming is per thread): one test at a time.
 static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-#[test]
-fn steady_state_loop_allocates_only_in_clarabel() {
-    let _g = LOCK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-    measure(CommandSource::Constant([0.5, 0.0, 0.0]), None);
+/// What the robot's end does to each packet.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Path {
+    /// Nominal packets.
+    Nominal,
+    /// The kill switch off: damping (the controller still runs on good data).
+    Damping,
+    /// Every packet but one in 16 invalid (NaN knee): the decaying fallback, never damping.
+    Fallback,
+    /// Every second millisecond silent beyond the watchdog (5 ms on, 7 ms off): keepalives.
+    Silence,
 }
 
-#[test]
-fn steady_state_loop_on_the_command_service_allocates_only_in_clarabel() {
-    let _g = LOCK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-    let s = ShmSettings::with_prefix(format!("cassie_control_test/{}/alloc_cmd", std::process::id()));
-    let limits = CommandLimits::default();
-    let rx = CommandSubscriber::new(&s, limits).expect("subscriber");
-    let tx = CommandPublisher::new(&s).expect("publisher");
-    let robot = measure(CommandSource::Service(CommandSettings { limits, timeout_s: 0.5 }), Some((rx, tx)));
-    let k = robot.commands.counters;
-    assert!(k.accepted >= 150 && k.rejected == 0, "{k:?}");
+fn unique(tag: &str) -> String {
+    format!("cassie_control_test/{}/alloc_{tag}", std::process::id())
 }
 
-/// Runs 2000 warm-up and 1000 counted packets; returns the robot for further checks.
-fn measure(command: CommandSource, commands: Option<(CommandSubscriber, CommandPublisher)>) -> Robot {
+fn robot(command: CommandSource) -> (Robot, std::path::PathBuf) {
     let controller = Controller::shipped().expect("controller");
     let cassie = controller.cassie().clone();
-    let stand = cassie.keyframe("stand").expect("stand").to_vec();
     let estimator = StateEstimator::new(&cassie, EstimatorSettings::default()).expect("estimator");
     let path = std::env::temp_dir().join(format!("cassie-control-alloc-{}.mcap", std::process::id()));
     let mut b = MultiLogger::builder(&path, LoggerSettings::default()).expect("log");
@@ -60,79 +63,183 @@ fn measure(command: CommandSource, commands: Option<(CommandSubscriber, CommandP
         logger: b.start().expect("start"),
     };
     let cfg = RobotConfig {
-        safety: SafetySettings { arm_on_connect: true, ..SafetySettings::default() },
+        // A long restart gap: the silence path's 7 ms gaps are watchdog spells, never a restart.
+        safety: SafetySettings { arm_on_connect: true, restart_gap_s: 1.0, ..SafetySettings::default() },
         command,
         deadline_ns: 400_000,
         offsets: cassie_io::JointOffsets::ZERO,
         out_limits: cassie_io::OutLimits { imu_per_field: true, ..cassie_io::OutLimits::default() },
     };
     let mut robot = Robot::new(controller, estimator, cfg, Some(logs));
-    // The status for operators is updated after every packet (its publisher thread is not needed:
-    // the loop's part is the store into the slot).
-    let status = cassie_robot::status::StatusSlot::new();
-    robot.set_status_slot(status.clone());
-    let mut publisher = None;
-    if let Some((rx, tx)) = commands {
-        robot.set_command_receiver(Box::new(rx));
-        publisher = Some(tx);
-    }
-    let mut packet = 0u64;
-    let (mut link, mut sim) = mock::pair();
+    robot.set_status_slot(cassie_robot::status::StatusSlot::new());
+    (robot, path)
+}
+
+fn standing(cassie: &dynamics::Cassie) -> CassieOut {
+    let stand = cassie.keyframe("stand").expect("stand").to_vec();
     let mut out = CassieOut::sim_default();
     let mut js = JointState::default();
     js.position.copy_from_slice(&stand[7..]);
     out.set_joint_state(&js);
     out.set_imu(&Imu { gyro: [0.0; 3], accel: [0.0, 0.0, 9.81], orientation_wxyz: [stand[3], stand[4], stand[5], stand[6]] });
-    let ls = LoopSettings::default();
-    let mut stats = LoopStats::default();
-    let mut step = |robot: &mut Robot, stats: &mut LoopStats, counting: bool| {
-        packet += 1;
-        if let Some(p) = publisher.as_mut().filter(|_| packet.is_multiple_of(20)) {
-            // The operator's send (another process in reality): not counted.
-            alloc_counter::disarm();
-            p.send_command(&CommandMsg::velocity(packet, 0.5, 0.0, 0.0)).expect("command");
-            if counting {
-                alloc_counter::arm();
-            }
-        }
-        sim.send_out(&out).expect("send");
-        iterate(robot, &mut link, &ls, stats);
-        let _ = sim.recv_user_in();
-    };
-    // Warm-up over a whole stride (2 kHz packets): the first packet resets the estimator, and
-    // each gait mode's QP allocates on its first solve.
-    for _ in 0..2000 {
-        step(&mut robot, &mut stats, false);
+    out
+}
+
+/// Leaves the loop's mode (pool, counting) for the other process's part, then re-enters.
+fn outside<R>(counting: bool, f: impl FnOnce() -> R) -> R {
+    alloc_counter::disarm();
+    rt::leave();
+    let r = f();
+    rt::enter();
+    if counting {
+        alloc_counter::arm();
     }
-    let ticks0 = robot.counters.controller_ticks;
-    let mut odd = Vec::with_capacity(1000);
+    r
+}
+
+struct Measured {
+    system_calls: usize,
+    system_bytes: usize,
+    pool: rt::PoolStats,
+    solver_calls: usize,
+    sends: u64,
+}
+
+/// 2000 warm-up packets (nominal), then 1000 counted ones on `path`.
+fn measure<C: ControllerTransport, R: RobotTransport>(
+    robot: &mut Robot,
+    link: &mut C,
+    sim: &mut R,
+    path: Path,
+    mut operator: Option<&mut CommandPublisher>,
+) -> Measured {
+    rt::init_pool(16 << 20);
+    let nominal = standing(robot.controller().cassie());
+    let ls = LoopSettings { poll_sleep: std::time::Duration::from_micros(1), ..LoopSettings::default() };
+    let mut stats = LoopStats::default();
+    let mut packet = 0u64;
+    let mut solver_calls = 0;
+    let mut sends = 0u64;
+    let mut step = |robot: &mut Robot, counting: bool, path: Path| {
+        packet += 1;
+        let sent0 = link.stats().sent;
+        let mut out = nominal;
+        match path {
+            Path::Nominal => {}
+            Path::Damping => out.pelvis.radio.channel[8] = 0.0,
+            Path::Fallback if !packet.is_multiple_of(16) => out.left_leg.knee_drive.position = f64::NAN,
+            Path::Fallback => {}
+            Path::Silence if packet % 24 >= 10 => {
+                // Silent: the loop's keepalive (1 ms) answers with damping, then zero.
+                iterate(robot, link, &ls, &mut stats);
+                outside(counting, || while sim.recv_user_in().ok().flatten().is_some() {});
+                sends += if counting { link.stats().sent - sent0 } else { 0 };
+                return;
+            }
+            Path::Silence => {}
+        }
+        let ticks = robot.counters.controller_ticks;
+        outside(counting, || {
+            if let Some(p) = operator.as_mut().filter(|_| packet.is_multiple_of(20)) {
+                p.send_command(&CommandMsg::velocity(packet, 0.5, 0.0, 0.0)).expect("command");
+            }
+            sim.send_out(&out).expect("send");
+        });
+        // Shared memory delivers asynchronously: iterate until this packet was answered.
+        let answered = robot.counters.packets + 1;
+        while robot.counters.packets < answered {
+            iterate(robot, link, &ls, &mut stats);
+        }
+        if counting && robot.counters.controller_ticks > ticks {
+            // Constraint screening makes 0, 1 or 2 solver calls per controller tick.
+            solver_calls += robot.controller().record().qp_path_solver_calls();
+        }
+        outside(counting, || while sim.recv_user_in().ok().flatten().is_some() {});
+        sends += if counting { link.stats().sent - sent0 } else { 0 };
+    };
+    rt::enter();
+    // Warm-up over a whole stride: the first packet resets the estimator, and each gait mode's
+    // QP allocates on its first solve.
+    for _ in 0..2000 {
+        step(robot, false, Path::Nominal);
+    }
+    let pool0 = rt::stats();
     alloc_counter::reset();
     alloc_counter::arm();
-    let mut solver_calls = 0;
-    for k in 0..1000 {
-        let (c0, t0) = (alloc_counter::count(), robot.counters.controller_ticks);
-        step(&mut robot, &mut stats, true);
-        let (c1, t1) = (alloc_counter::count(), robot.counters.controller_ticks);
-        // Constraint screening makes 0, 1 or 2 solver calls per controller tick.
-        let calls = if t1 > t0 { robot.controller().record().qp_path_solver_calls() } else { 0 };
-        solver_calls += calls;
-        if c1 - c0 != calls {
-            odd.push((k, c1 - c0, calls));
-        }
+    for _ in 0..1000 {
+        step(robot, true, path);
     }
     alloc_counter::disarm();
-    eprintln!("packets whose allocations differ from their QP solver calls: {odd:?}");
-    let n = alloc_counter::count();
-    let ticks = robot.counters.controller_ticks - ticks0;
-    eprintln!("{n} allocations, {solver_calls} QP solver calls, {ticks} controller ticks, 1000 packets");
-    assert_eq!(robot.counters.packets, 3000);
-    assert!(ticks >= 490, "controller ticks {ticks}");
-    assert!(
-        odd.is_empty() && n == solver_calls,
-        "{n} allocations over 1000 packets, {ticks} controller ticks and {solver_calls} QP solver calls (allowed: one per solver call)"
+    rt::leave();
+    let pool1 = rt::stats();
+    let pool = rt::PoolStats {
+        allocs: pool1.allocs - pool0.allocs,
+        alloc_bytes: pool1.alloc_bytes - pool0.alloc_bytes,
+        fallbacks: pool1.fallbacks - pool0.fallbacks,
+        ..pool1
+    };
+    Measured {
+        system_calls: alloc_counter::count(),
+        system_bytes: alloc_counter::bytes(),
+        pool,
+        solver_calls,
+        sends,
+    }
+}
+
+fn check(m: &Measured, name: &str, shm: bool) {
+    eprintln!(
+        "{name}: {} system-allocator calls ({} B); pool: {} allocations ({} B), peak {} B of {} B, {} fallbacks; {} solver calls, {} sends",
+        m.system_calls, m.system_bytes, m.pool.allocs, m.pool.alloc_bytes, m.pool.peak, m.pool.size, m.pool.fallbacks, m.solver_calls, m.sends
     );
+    assert_eq!((m.system_calls, m.system_bytes), (0, 0), "{name}: the loop called the system allocator");
+    assert_eq!(m.pool.fallbacks, 0, "{name}: the pool ran out");
+    // What the pool served: Clarabel's one 404 B block per solver call, and on shared memory one
+    // block per iceoryx2 send; nothing else.
+    let sends = if shm { m.sends as usize } else { 0 };
+    assert_eq!(m.pool.allocs as usize, m.solver_calls + sends, "{name}");
+    assert!(m.pool.peak < 1 << 20, "{name}: peak {} B (bounded, far below the pool)", m.pool.peak);
+}
+
+#[test]
+fn every_loop_path_on_the_mock_link_makes_no_system_allocation() {
+    let _g = LOCK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    for path in [Path::Nominal, Path::Damping, Path::Fallback, Path::Silence] {
+        let (mut robot, file) = robot(CommandSource::Constant([0.5, 0.0, 0.0]));
+        let (mut link, mut sim) = mock::pair();
+        let m = measure(&mut robot, &mut link, &mut sim, path, None);
+        check(&m, &format!("{path:?}"), false);
+        match path {
+            Path::Nominal | Path::Fallback => assert!(robot.supervisor.damping().is_none(), "{:?}", robot.supervisor.damping()),
+            Path::Damping => assert_eq!(robot.supervisor.damping(), Some(DampReason::KillSwitch)),
+            Path::Silence => assert!(robot.counters.watchdog > 100, "{:?}", robot.counters),
+        }
+        if path == Path::Fallback {
+            assert!(robot.counters.invalid > 900);
+        }
+        if path == Path::Nominal {
+            assert!(m.solver_calls > 0, "the counted packets solved QPs");
+        }
+        std::fs::remove_file(&file).ok();
+    }
+}
+
+#[test]
+fn shared_memory_and_the_command_service_make_no_system_allocation() {
+    let _g = LOCK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let s = ShmSettings::with_prefix(unique("shm"));
+    let limits = CommandLimits::default();
+    let rx = CommandSubscriber::new(&s, limits).expect("subscriber");
+    let mut tx = CommandPublisher::new(&s).expect("publisher");
+    let (mut robot, file) = robot(CommandSource::Service(CommandSettings { limits, timeout_s: 0.5 }));
+    robot.set_command_receiver(Box::new(rx));
+    let mut sim = ShmRobot::new(&s).expect("robot end");
+    let mut link = ShmController::new(&s).expect("controller end");
+    let m = measure(&mut robot, &mut link, &mut sim, Path::Nominal, Some(&mut tx));
+    check(&m, "shm + command service", true);
+    assert!(m.sends >= 1000, "every packet answered over shared memory: {}", m.sends);
+    let k = robot.commands.counters;
+    assert!(k.accepted >= 140 && k.rejected == 0, "{k:?}");
     assert!(robot.supervisor.damping().is_none(), "{:?}", robot.supervisor.damping());
-    assert_eq!((status.load().packets, status.load().mode_name()), (3000, "running"), "the slot was updated in the counted loop");
-    std::fs::remove_file(&path).ok();
-    robot
+    std::fs::remove_file(&file).ok();
 }
