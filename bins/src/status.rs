@@ -62,6 +62,18 @@ pub struct StatusStats {
     pub normal_policy: bool,
 }
 
+/// Where the publisher thread sends each status: the iceoryx2 service, or a test's sink.
+pub trait StatusSink {
+    /// Publishes one status; false if that failed.
+    fn publish(&mut self, s: &StatusMsg) -> bool;
+}
+
+impl StatusSink for StatusPublisher {
+    fn publish(&mut self, s: &StatusMsg) -> bool {
+        StatusPublisher::publish(self, s).is_ok()
+    }
+}
+
 /// The publisher thread of `{prefix}/status`.
 pub struct StatusThread {
     stop: Arc<AtomicBool>,
@@ -72,9 +84,18 @@ impl StatusThread {
     /// Opens the service of `settings` on a new thread and publishes `slot` every `period`
     /// (numbering the publications 1, 2, … in `seq`). Fails if the service cannot be opened.
     pub fn spawn(settings: &ShmSettings, slot: StatusSlot, period: Duration) -> Result<Self, String> {
+        let settings = settings.clone();
+        Self::spawn_with(move || StatusPublisher::new(&settings).map_err(|e| e.to_string()), slot, period)
+    }
+
+    /// As [`StatusThread::spawn`], publishing to the sink that `make` opens on the new thread.
+    pub fn spawn_with<S: StatusSink>(
+        make: impl FnOnce() -> Result<S, String> + Send + 'static,
+        slot: StatusSlot,
+        period: Duration,
+    ) -> Result<Self, String> {
         let stop = Arc::new(AtomicBool::new(false));
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-        let settings = settings.clone();
         let stop_t = Arc::clone(&stop);
         let handle = std::thread::Builder::new()
             .name("status".into())
@@ -88,13 +109,13 @@ impl StatusThread {
                 )
                 .is_ok();
                 // iceoryx2 ports stay on the thread that created them.
-                let mut publisher = match StatusPublisher::new(&settings) {
+                let mut publisher = match make() {
                     Ok(p) => {
                         let _ = ready_tx.send(Ok(()));
                         p
                     }
                     Err(e) => {
-                        let _ = ready_tx.send(Err(e.to_string()));
+                        let _ = ready_tx.send(Err(e));
                         return StatusStats::default();
                     }
                 };
@@ -102,9 +123,10 @@ impl StatusThread {
                 let mut publish = |stats: &mut StatusStats| {
                     let mut s = slot.load();
                     s.seq = stats.published + stats.errors + 1;
-                    match publisher.publish(&s) {
-                        Ok(_) => stats.published += 1,
-                        Err(_) => stats.errors += 1,
+                    if publisher.publish(&s) {
+                        stats.published += 1;
+                    } else {
+                        stats.errors += 1;
                     }
                 };
                 let mut next = Instant::now();
@@ -129,7 +151,13 @@ impl StatusThread {
         }
     }
 
-    /// Publishes the slot once more (mark it final first) and stops the thread.
+    /// The thread has ended (it panicked, or `finish` was called).
+    pub fn is_finished(&self) -> bool {
+        self.handle.is_finished()
+    }
+
+    /// Publishes the slot once more (mark it final first) and stops the thread (a thread that
+    /// panicked gives the default, all-zero stats).
     pub fn finish(self) -> StatusStats {
         self.stop.store(true, Ordering::Relaxed);
         self.handle.join().unwrap_or_default()
