@@ -6,9 +6,14 @@ cores, without it the scheduler deschedules either for whole 4-10 ms slices.
 
 * end to end: 10 s at 1.0 m/s, no fall, deadline misses (tick latency > 400 µs) below 1 % of
   the packets;
-* faults (short runs): watchdog → damping then resume, long silence → latched until re-armed,
-  repeated sequence numbers → fallback then running, NaN → fallback then damping, kill switch →
-  damping then re-arm on SA's rising edge, SIGINT/SIGTERM → damping, zero torque, readable log;
+* what needs two processes and real time: watchdog → damping then resume, long silence →
+  latched until re-armed, SIGINT/SIGTERM → damping, zero torque, readable log (the faults of one
+  packet — NaN, out of range, bad bytes, IMU per field, sequence numbers, the kill switch, the
+  trips, the QP and the estimator — are the deterministic matrix of
+  ``cargo test -p cassie-control --test faults``, bins/README.md);
+* re-runs: a falling run is re-run (up to 3 times) only when the bridge's own step timing shows
+  that the simulator stalled shortly before the fall, never for a slow or silent controller; the
+  end-to-end run uses the shipped restart rule (50 ms);
 * radio-stick commands, restart of either process, and a short run over UDP on loopback;
 * the operator command service (``--command-source service``): a bridge restart latches until a
   re-arm command (an invalid command and a radio SA edge in between change nothing), and the
@@ -98,27 +103,35 @@ def run_pair(binary: Path, tmp: Path, bridge_args: list[str], bin_args: list[str
     return b, r, logs.read(log), dict(np.load(rec))
 
 
-#: Runs of a falling test allowed when the machine starved the controller (see _starved).
+#: Runs of a falling test allowed when the simulator itself stalled (see _simulator_stalled).
 ATTEMPTS = 3
+#: A simulator stall counts for a fall that follows it within this long (s of simulated time):
+#: damping through a stall (the watchdog, or the latched restart beyond 50 ms) drops Cassie within
+#: about a second; a stall long before the fall says nothing about it.
+STALL_WINDOW = 1.0
 
 
-def _starved(b: dict) -> bool:
-    """The bridge zeroed the input (no torques from the controller for Agility's 10 ms, counted in
-    simulated time) before the robot fell: the machine descheduled the controller, which no
-    controller survives (a 15 ms SIGSTOP of the binary makes Cassie fall), so the fall says
-    nothing about the control stack."""
-    return bool(b["fell"] and b["input_timeouts"] > 0 and b["first_input_timeout_at"] <= b["time_to_fall"])
+def _simulator_stalled(b: dict) -> bool:
+    """The robot fell within STALL_WINDOW after a stall of the *bridge's own* step loop (a step
+    ≥ 5 ms late by the bridge's clock, ``stall_times``): the machine stopped the simulator, so the
+    binary saw a silence it must answer with damping, and the fall says nothing about the control
+    stack. A controller that was slow or silent (the bridge's ``input_timeouts``) is never a
+    reason to re-run: the machine and the controller cannot be told apart from that side."""
+    if not b["fell"]:
+        return False
+    t = b["time_to_fall"]
+    return any(t - STALL_WINDOW <= s <= t for s in b["stall_times"])
 
 
-def _unless_starved(attempt):
+def _unless_simulator_stalled(attempt):
     """Runs ``attempt()`` (returning the bridge's JSON first) again, up to ATTEMPTS times, while the
-    bridge reports a fall that followed a starved controller; each such run is printed. A fall
-    without starvation is returned at once."""
+    bridge reports a fall that followed its own stall; each such run is printed. Any other fall is
+    returned at once (and fails the test)."""
     for k in range(ATTEMPTS):
         res = attempt()
-        if not _starved(res[0]):
+        if not _simulator_stalled(res[0]):
             return res
-        print(f"attempt {k + 1}: the controller was silent for {res[0]['max_command_gap'] * 1e3:.1f} ms "
+        print(f"attempt {k + 1}: the simulator stalled (lags {res[0]['stall_lags']} s at {res[0]['stall_times']}) "
               f"before the fall: {json.dumps(res[0])}", file=sys.stderr)
     return res
 
@@ -135,9 +148,9 @@ def _opposes(tick, mask) -> bool:
 
 
 def test_end_to_end_10s_at_1mps(binary, tmp_path):
-    # A stall of the simulator process itself (seen once in ~5 runs: 146 ms, with the machine
-    # shared) would otherwise latch the restart rule (tested on its own below): allow 0.5 s.
-    b, r, log, rec = _unless_starved(lambda: run_pair(binary, tmp_path, [], ["--restart-gap-ms", "500"], duration=10.0))
+    # The shipped restart rule (50 ms): a stall of the simulator process itself latches damping
+    # and drops Cassie; only such a fall is re-run (the bridge's own step timing says so).
+    b, r, log, rec = _unless_simulator_stalled(lambda: run_pair(binary, tmp_path, [], [], duration=10.0))
     print(json.dumps({"bridge": b, "binary": r}))
     assert not b["fell"], json.dumps({"bridge": b, "binary": r})
     assert b["mean_speed"] > 0.6, b
@@ -174,40 +187,6 @@ def test_long_silence_latches_until_rearm(binary, tmp_path):
     assert running_after and min(running_after) - restart[0] >= 0.55, ev
 
 
-def test_repeated_sequence_falls_back_then_runs(binary, tmp_path):
-    b, r, log, _ = run_pair(binary, tmp_path, ["--repeat-at", "1.0", "--repeat-for", "0.004"], duration=1.6)
-    assert r["seq_bad"] >= 4, r
-    ev = _events(log)
-    fb = next(e for e in ev if e[1] == "fallback")
-    assert any(e[1] == "running" and e[0] > fb[0] for e in ev), ev
-    assert not any(e[1] == "damping" and e[2] == "bad_data" for e in ev), ev
-
-
-def test_nan_falls_back_then_damps(binary, tmp_path):
-    b, r, log, _ = run_pair(binary, tmp_path, ["--nan-at", "1.0", "--nan-for", "0.05"], duration=1.6)
-    assert r["invalid"] >= 50 and r["last_invalid"].startswith("pelvis.vectorNav"), r
-    ev = _events(log)
-    names = [(e[1], e[2]) for e in ev]
-    i = names.index(("fallback", ""))
-    assert ("damping", "bad_data") in names[i:], ev
-    tick = log["/robot/tick"]
-    damp = np.array([x == "bad_data" for x in tick["reason"]])
-    assert _opposes(tick, damp)
-    j = names.index(("damping", "bad_data"))
-    assert ("running", "") not in names[j:], ev  # latched
-
-
-def test_kill_switch_damps_and_rearms(binary, tmp_path):
-    b, r, log, rec = run_pair(binary, tmp_path, ["--kill-at", "1.0", "--kill-for", "0.3"], duration=1.8)
-    ev = _events(log)
-    kill = next(e for e in ev if e[2] == "kill_switch")
-    assert 0.99 <= kill[0] <= 1.01, ev
-    tick = log["/robot/tick"]
-    killed = np.array([x == "kill_switch" for x in tick["reason"]])
-    assert _opposes(tick, killed)
-    assert any(e[1] == "running" and e[0] >= 1.3 for e in ev), ev
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_signal_damps_zeroes_and_flushes(binary, tmp_path, sig):
     b, r, log, rec = run_pair(binary, tmp_path, [], duration=2.5, signal_at=1.5, sig=sig)
@@ -242,7 +221,7 @@ def test_radio_sticks_command_the_speed(binary, tmp_path):
         assert robot.returncode == 0
         return b, log
 
-    b, log = _unless_starved(attempt)
+    b, log = _unless_simulator_stalled(attempt)
     tick = logs.read(log)["/robot/tick"]
     packets = np.array([s_ != "silence" for s_ in tick["seq"]])
     cmd = tick["command"][packets]
@@ -312,7 +291,7 @@ def test_udp_loopback_end_to_end_short(binary, tmp_path):
         assert robot.returncode == 0
         return b, json.loads(out.strip().splitlines()[-1])
 
-    b, r = _unless_starved(attempt)
+    b, r = _unless_simulator_stalled(attempt)
     assert not b["fell"], json.dumps({"bridge": b, "binary": r})
     assert r["packets"] > 4000 and r["bad"] == 0 and r["link"]["invalid"] == 0, r
 
@@ -375,8 +354,8 @@ def test_operator_cli_commands_the_speed(binary, tmp_path):
 
 
 def test_bridge_reports_a_starved_controller(binary, tmp_path):
-    # The binary stopped (SIGSTOP) for 40 ms: the bridge zeroes the input after 10 ms and says so,
-    # which is what _unless_starved reads.
+    # The binary stopped (SIGSTOP) for 40 ms: the bridge zeroes the input after 10 ms and says so
+    # (a controller stall: never a reason to re-run).
     prefix = f"test_{uuid.uuid4().hex[:12]}"
     robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--speed", "1.0", "--arm-on-connect",
                                       "--duration", "4"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
@@ -437,3 +416,21 @@ def test_status_service_reports_running_the_kill_switch_and_the_shutdown(binary,
     assert cli is not None and cli.returncode == 0, cli
     c = json.loads(cli.stdout.strip().splitlines()[-1])
     assert c["mode"] == "running" and c["packets"] > 0, c
+
+
+def test_bridge_reports_its_own_stall(binary, tmp_path):
+    # The bridge stopped (SIGSTOP) for 60 ms: its step loop reports the stall (what
+    # _unless_simulator_stalled reads), and the binary answers the silence with its watchdog.
+    prefix = f"test_{uuid.uuid4().hex[:12]}"
+    robot = subprocess.Popen(_rt(0) + [str(binary), "--shm-prefix", prefix, "--speed", "0.5", "--arm-on-connect",
+                                      "--duration", "4"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    bridge = subprocess.Popen(_rt(1) + [sys.executable, "-m", "cassie_control", "bridge", "--transport", "shm",
+                                       "--shm-prefix", prefix, "--duration", "2.0"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    time.sleep(1.5)
+    bridge.send_signal(signal.SIGSTOP)
+    time.sleep(0.06)
+    bridge.send_signal(signal.SIGCONT)
+    b = json.loads(bridge.communicate(timeout=60)[0].strip().splitlines()[-1])
+    r = json.loads(robot.communicate(timeout=30)[0].strip().splitlines()[-1])
+    assert b["stalls"] >= 1 and max(b["stall_lags"]) >= 0.05, b
+    assert r["watchdog"] > 0, r

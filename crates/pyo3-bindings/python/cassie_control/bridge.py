@@ -23,7 +23,9 @@ Prints one JSON line at exit: fell, time_to_fall, mean_speed (after 2 s), packet
 (controller packets), max_command_gap (longest silence of the controller, s of simulated time) and its end
 (max_command_gap_at),
 input_timeouts (times the input was zeroed for it) and first_input_timeout_at, overruns (steps more than 1 ms late; the clock then resynchronises, so the
-simulation falls behind the wall clock by the stalls instead of bursting), max_lag (longest). ``--record FILE.npz`` keeps the time series
+simulation falls behind the wall clock by the stalls instead of bursting), max_lag (longest), stalls (steps at least
+STALL_LAG = 5 ms late: the simulator itself stalled, long enough for the binary's watchdog) and stall_times (when, s of
+simulated time, the first 50) and stall_lags (how late, s). ``--record FILE.npz`` keeps the time series
 (t, pelvis position, applied torques, motor velocities, true heel-spring angles).
 """
 
@@ -48,6 +50,9 @@ from .sim import FALL_HEIGHT, SIM_DT, ContactSensor, JointMap, actuator_map
 MOTORS = [f"{j}_{side}_motor" for side in ("left", "right") for j in ("hip_roll", "hip_yaw", "hip_pitch", "knee", "toe")]
 #: Agility's simulator zeroes the input after this long without commands (s).
 INPUT_TIMEOUT = 0.010
+#: A step this late (s of wall clock) is a stall of the simulator itself: the binary saw a silence
+#: as long as its watchdog (5 ms). Reported so that tests tell such stalls from the controller's.
+STALL_LAG = 0.005
 #: Period of the operator's velocity command stream (s of simulated time).
 COMMAND_PERIOD = 0.020
 
@@ -156,6 +161,7 @@ def main(args: argparse.Namespace) -> int:
     overruns = 0
     max_lag = 0.0
     max_lag_at = None
+    stalls, stall_times, stall_lags = 0, [], []
     received = 1
     # Agility's input timeout, counted in simulated time: a stall of the bridge itself pauses the
     # simulation (and the packets the controller answers), so it is no silence of the controller.
@@ -228,6 +234,11 @@ def main(args: argparse.Namespace) -> int:
             overruns += 1
             if lag > max_lag:
                 max_lag, max_lag_at = lag, t
+            if lag >= STALL_LAG:
+                stalls += 1
+                if len(stall_times) < 50:
+                    stall_times.append(t)
+                    stall_lags.append(lag)
             wall0 += lag
     wall = time.perf_counter() - wall_start
     gc.enable()
@@ -250,6 +261,9 @@ def main(args: argparse.Namespace) -> int:
         "overruns": overruns,
         "max_lag": max_lag,
         "max_lag_at": max_lag_at,
+        "stalls": stalls,
+        "stall_times": stall_times,
+        "stall_lags": stall_lags,
         "link": link.stats(),
         "commands": operator.stats(),
     }
