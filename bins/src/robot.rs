@@ -13,9 +13,7 @@ use crate::timing::Histogram;
 use cassie_io::model::{MEASURED, MOTOR_JOINT, NUM_MOTORS};
 use cassie_io::status::{FLAG_COMMAND_REJECTED, FLAG_COMMAND_SERVICE, FLAG_CONTACT_LEFT, FLAG_CONTACT_RIGHT, FLAG_GOOD};
 use cassie_io::transport::command::COMMAND_QUEUE;
-use cassie_io::{
-    CassieOut, CassieUserIn, CommandReceiver, DecodeError, SeqStatus, StatusMsg, TransportError, validate_imu,
-};
+use cassie_io::{CassieOut, CassieUserIn, CommandReceiver, DecodeError, SeqStatus, StatusMsg, TransportError, validate_imu};
 use controller::Controller;
 use dynamics::{Data, forward_kinematics, point_position};
 use estimator::{EstimatorOutput, EstimatorStatus, SensorSample, StateEstimator};

@@ -82,7 +82,13 @@ fn poll<T: ControllerTransport>(link: &mut T, stats: &mut LoopStats) -> Option<I
 /// Polls the link once at `now`: if a packet arrived, answers it and returns true. Its latency
 /// is `t_out` − `now`, with `t_out` read after the send (`Instant::now()`), or `now` itself with
 /// `clock_latency = false` (deterministic tests on packet time).
-pub fn poll_once<T: ControllerTransport>(robot: &mut Robot, link: &mut T, now: Instant, clock_latency: bool, stats: &mut LoopStats) -> bool {
+pub fn poll_once<T: ControllerTransport>(
+    robot: &mut Robot,
+    link: &mut T,
+    now: Instant,
+    clock_latency: bool,
+    stats: &mut LoopStats,
+) -> bool {
     let Some(inc) = poll(link, stats) else { return false };
     let u = robot.on_packet(inc, now);
     send(link, &u, stats);
@@ -210,7 +216,8 @@ pub fn shutdown_untrusted<T: ControllerTransport>(robot: &mut Robot, link: &mut 
     robot.supervisor.trip(DampReason::Shutdown);
     robot.event("panic_damping", Some(DampReason::Shutdown));
     robot.refresh_status();
-    let damping = |v: &[f64; NUM_MOTORS]| CassieUserIn::from_motor_torques_clamped(&damping_torques(v, safety.damping_gain, safety.damping_cap));
+    let damping =
+        |v: &[f64; NUM_MOTORS]| CassieUserIn::from_motor_torques_clamped(&damping_torques(v, safety.damping_gain, safety.damping_cap));
     send(link, &damping(&velocity), stats);
     let t0 = Instant::now();
     let mut last_send = Instant::now();

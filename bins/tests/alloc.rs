@@ -14,8 +14,8 @@
 use alloc_counter::CountingAllocator;
 use cassie_io::model::JointState;
 use cassie_io::{
-    CassieOut, CommandLimits, CommandMsg, CommandPublisher, CommandSender, CommandSubscriber, ControllerTransport, Imu,
-    RobotTransport, ShmController, ShmRobot, ShmSettings, transport::mock,
+    CassieOut, CommandLimits, CommandMsg, CommandPublisher, CommandSender, CommandSubscriber, ControllerTransport, Imu, RobotTransport,
+    ShmController, ShmRobot, ShmSettings, transport::mock,
 };
 use cassie_robot::command::CommandSettings;
 use cassie_robot::robot::{CommandSource, Logs, Robot, RobotConfig};
@@ -178,19 +178,21 @@ fn measure<C: ControllerTransport, R: RobotTransport>(
         fallbacks: pool1.fallbacks - pool0.fallbacks,
         ..pool1
     };
-    Measured {
-        system_calls: alloc_counter::count(),
-        system_bytes: alloc_counter::bytes(),
-        pool,
-        solver_calls,
-        sends,
-    }
+    Measured { system_calls: alloc_counter::count(), system_bytes: alloc_counter::bytes(), pool, solver_calls, sends }
 }
 
 fn check(m: &Measured, name: &str, shm: bool) {
     eprintln!(
         "{name}: {} system-allocator calls ({} B); pool: {} allocations ({} B), peak {} B of {} B, {} fallbacks; {} solver calls, {} sends",
-        m.system_calls, m.system_bytes, m.pool.allocs, m.pool.alloc_bytes, m.pool.peak, m.pool.size, m.pool.fallbacks, m.solver_calls, m.sends
+        m.system_calls,
+        m.system_bytes,
+        m.pool.allocs,
+        m.pool.alloc_bytes,
+        m.pool.peak,
+        m.pool.size,
+        m.pool.fallbacks,
+        m.solver_calls,
+        m.sends
     );
     assert_eq!((m.system_calls, m.system_bytes), (0, 0), "{name}: the loop called the system allocator");
     assert_eq!(m.pool.fallbacks, 0, "{name}: the pool ran out");

@@ -5,8 +5,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
-use cassie_io::model::NUM_MOTORS;
 use cassie_io::CommandMsg;
+use cassie_io::model::NUM_MOTORS;
 use cassie_robot::safety::{DampReason, Mode, SafetySettings};
 use common::{Options, RATE, Rig, damping_at, rig};
 

@@ -10,7 +10,9 @@
 
 mod common;
 use cassie_io::model::NUM_MOTORS;
-use cassie_io::{CassieOut, CassieUserIn, CommandMsg, ControllerTransport, LinkStats, PacketHeader, Received, RobotTransport, TransportError};
+use cassie_io::{
+    CassieOut, CassieUserIn, CommandMsg, ControllerTransport, LinkStats, PacketHeader, Received, RobotTransport, TransportError,
+};
 use cassie_robot::panic_guard;
 use cassie_robot::robot::Logs;
 use cassie_robot::run::{LoopSettings, exit_code, run};
@@ -111,7 +113,8 @@ impl LogRecord for Boom {
 
 fn logs(path: &std::path::Path) -> (Logs, mcap_log::Channel<Boom>) {
     let mut b = MultiLogger::builder(path, LoggerSettings::default()).expect("log");
-    let (tick, robot, safety, timing) = (b.channel().unwrap(), b.channel().unwrap(), b.channel_with_capacity(64).unwrap(), b.channel_with_capacity(4).unwrap());
+    let (tick, robot, safety, timing) =
+        (b.channel().unwrap(), b.channel().unwrap(), b.channel_with_capacity(64).unwrap(), b.channel_with_capacity(4).unwrap());
     let boom = b.channel_with_capacity(4).unwrap();
     (Logs { tick, robot, safety, timing, logger: b.start().unwrap() }, boom)
 }

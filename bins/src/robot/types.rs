@@ -88,4 +88,3 @@ pub struct RobotConfig {
     /// limits with `imu_per_field` set, so that a bad IMU field reaches [`crate::imu`]).
     pub out_limits: OutLimits,
 }
-

@@ -33,7 +33,6 @@ pub type DiagnosticCode = i16;
 
 /// `target_pc_out_t`: the target PC's EtherCAT and CPU status.
 #[repr(C)]
-
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 pub struct TargetPcOut {
     /// `etherCatStatus[6]`.

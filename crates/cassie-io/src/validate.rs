@@ -262,9 +262,8 @@ pub fn validate_imu(out: &CassieOut, lim: &OutLimits) -> ImuCheck {
     let v = &out.pelvis.vector_nav;
     let gyro = finite_all("pelvis.vectorNav.angularVelocity", &v.angular_velocity)
         .and_then(|()| within(Field::scalar("pelvis.vectorNav.angularVelocity"), norm(&v.angular_velocity), 0.0, lim.max_gyro));
-    let accel = finite_all("pelvis.vectorNav.linearAcceleration", &v.linear_acceleration).and_then(|()| {
-        within(Field::scalar("pelvis.vectorNav.linearAcceleration"), norm(&v.linear_acceleration), 0.0, lim.max_accel)
-    });
+    let accel = finite_all("pelvis.vectorNav.linearAcceleration", &v.linear_acceleration)
+        .and_then(|()| within(Field::scalar("pelvis.vectorNav.linearAcceleration"), norm(&v.linear_acceleration), 0.0, lim.max_accel));
     let tol = lim.quat_norm_tolerance;
     let orientation = finite_all("pelvis.vectorNav.orientation", &v.orientation)
         .and_then(|()| within(Field::scalar("pelvis.vectorNav.orientation"), norm(&v.orientation), 1.0 - tol, 1.0 + tol));
