@@ -19,6 +19,9 @@ from cassie_control import crosscheck
 
 N_STATES = 200
 SEED = 20261213
+#: Relative tolerance of every row: the measured worst (1.8e-14) × ~50. The crosscheck's own
+#: pass/fail tolerance (1e-9) stays the CLI's.
+REL_TOL = 1e-12
 
 
 @pytest.fixture(scope="module")
@@ -44,9 +47,12 @@ def test_quantity_matches_mujoco(report, name):
     stat = report.stats[name]
     # The MuJoCo side must be non-trivial, or a zero-vs-zero comparison would pass vacuously.
     assert stat.max_ref > 1e-3, f"{name}: MuJoCo reference is ~0 ({stat.max_ref})"
-    assert stat.tol <= 1e-9
     assert stat.passed, (f"{name}: max rel err {stat.max_rel:.3e} > {stat.tol:.0e} "
                          f"(max abs {stat.max_abs:.3e}, worst at {stat.worst})")
+    # What is measured, with margin: the worst row is J̇·v at 1.8e-14 (2026-12-17, `python -m
+    # cassie_control crosscheck --states 200 --seed 20261213`), the others 0 to 4e-15.
+    assert stat.max_rel <= REL_TOL, (f"{name}: max rel err {stat.max_rel:.3e} > {REL_TOL:.0e} "
+                                     f"(max abs {stat.max_abs:.3e}, worst at {stat.worst})")
 
 
 def test_random_states_follow_the_spec(mj):
