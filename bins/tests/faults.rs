@@ -27,7 +27,7 @@ fn fallback_then_back(r: &mut Rig, n: usize, edit: impl Fn(&mut cassie_io::Cassi
         assert_eq!(r.mode(), (Mode::Fallback, None), "bad packet {k}");
         for i in 0..NUM_MOTORS {
             assert!(tau[i].abs() < prev[i].abs() || prev[i] == 0.0, "decaying: {tau:?} after {prev:?}");
-            assert_eq!(tau[i].signum() * last_good[i].signum() >= 0.0, true);
+            assert!(tau[i].signum() * last_good[i].signum() >= 0.0, "same sign as the last good torque");
         }
         prev = tau;
     }
