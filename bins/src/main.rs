@@ -121,7 +121,7 @@ fn summary(
         "{{\"ended_by\":\"{}\",\"latency_us\":{{\"n\":{},\"median\":{:.2},\"p99\":{:.2},\"p999\":{:.2},\"max\":{:.2},\"deadline\":{:.0},\"deadline_misses\":{}}},\
 \"packets\":{},\"bad\":{},\"invalid\":{},\"seq_bad\":{},\"estimator_bad\":{},\"controller_ticks\":{},\"qp_fallback\":{},\"clamped\":{},\
 \"watchdog\":{},\"damping_packets\":{},\"transport_errors\":{},\"link\":{{\"received\":{},\"lost\":{},\"superseded\":{},\"invalid\":{},\"repeated\":{},\"stale\":{}}},\
-\"commands\":{{\"accepted\":{},\"rejected\":{},\"stale\":{},\"timeouts\":{},\"rearm_requests\":{},\"damp_requests\":{},\"errors\":{},\"last_rejected\":\"{}\"}},\
+\"controller_command_rejections\":{},\"commands\":{{\"accepted\":{},\"rejected\":{},\"stale\":{},\"timeouts\":{},\"rearm_requests\":{},\"damp_requests\":{},\"errors\":{},\"last_rejected\":\"{}\"}},\
 \"last_invalid\":\"{}\",\"bad_fields\":{},\"imu_repaired\":{},\"events\":{},\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{},\"status\":{},\"rt\":{}}}",
         stats.ended_by,
         s.n,
@@ -148,6 +148,7 @@ fn summary(
         link.invalid,
         link.repeated,
         link.stale,
+        c.controller_command_rejections,
         k.accepted,
         k.rejected,
         k.stale,

@@ -65,6 +65,8 @@ pub struct Robot {
     pub bad_fields: FieldCounts,
     /// The last safety events, in memory.
     pub events: EventRing,
+    /// The controller refused the last tick's velocity command.
+    controller_rejects: bool,
 }
 
 /// Packets between refreshes of the status's latency quantiles (a pass over the histogram).
@@ -118,6 +120,7 @@ impl Robot {
             imu,
             bad_fields: FieldCounts::default(),
             events: EventRing::default(),
+            controller_rejects: false,
         }
     }
 
@@ -176,7 +179,7 @@ impl Robot {
             | flag(contacts[0], FLAG_CONTACT_LEFT)
             | flag(contacts[1], FLAG_CONTACT_RIGHT)
             | flag(good, FLAG_GOOD)
-            | flag(self.commands.last_was_rejected(), FLAG_COMMAND_REJECTED);
+            | flag(self.commands.last_was_rejected() || self.controller_rejects, FLAG_COMMAND_REJECTED);
         if let Some(slot) = &self.status {
             slot.store(s);
         }
@@ -393,6 +396,7 @@ impl Robot {
             {
                 let cmd = fsm::Command { vx: self.command[0], vy: self.command[1], yaw_rate: self.command[2] };
                 let (mut tau, info) = self.controller.step(self.t, &e.q, &e.v, cmd, Some(e.contacts));
+                self.note_command_rejection(info.command_rejection);
                 self.counters.clamped += u64::from(clamp_torques(&mut tau));
                 self.counters.controller_ticks += 1;
                 if info.command != osc::Command::Qp {
@@ -439,6 +443,22 @@ impl Robot {
         };
         self.update_status(mode, self.supervisor.damping(), good);
         CassieUserIn::from_motor_torques_clamped(&tau)
+    }
+
+    /// The controller refused this tick's velocity command (non-finite or outside its supported
+    /// range; it goes on toward the last accepted one): counted, the status flag set while it
+    /// lasts, an event when it starts (naming the axis) and when it ends.
+    fn note_command_rejection(&mut self, r: Option<fsm::CommandRejection>) {
+        let axis = r.map(|r| match r {
+            fsm::CommandRejection::NonFinite { axis } | fsm::CommandRejection::OutOfRange { axis, .. } => axis,
+        });
+        self.counters.controller_command_rejections += u64::from(axis.is_some());
+        match (self.controller_rejects, axis) {
+            (false, Some(a)) => self.event_str("command_refused_by_controller", a),
+            (true, None) => self.event_str("command_accepted_by_controller", ""),
+            _ => {}
+        }
+        self.controller_rejects = axis.is_some();
     }
 
     fn note_transition(&mut self, mode: Mode) {

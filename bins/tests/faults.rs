@@ -326,6 +326,24 @@ fn a_failing_qp_goes_through_the_osc_fallback_to_damping() {
     assert_damping(&r.packet());
 }
 
+#[test]
+fn a_command_the_controller_refuses_is_reported_and_the_gait_goes_on() {
+    // A command outside the controller's supported range (a constant command never passes the
+    // CLI's check; the controller is the last line): refused on every tick, reported in the
+    // status and the events; the robot keeps running on the last accepted command (zero).
+    let mut r = rig(Options { command: [50.0, 0.0, 0.0], ..Options::default() });
+    let status = cassie_robot::status::StatusSlot::new();
+    r.robot.set_status_slot(status.clone());
+    let tau = r.packets(400);
+    assert_eq!(r.mode(), (Mode::Running, None));
+    assert!(tau.iter().any(|t| t.abs() > 1.0));
+    assert!(r.robot.counters.controller_command_rejections >= 190, "{:?}", r.robot.counters);
+    assert!(status.load().has(cassie_io::status::FLAG_COMMAND_REJECTED));
+    let ev = r.events();
+    assert_eq!(ev.iter().filter(|e| e.0 == "command_refused_by_controller").count(), 1, "{ev:?}");
+    assert!(ev.contains(&("command_refused_by_controller", "vx")), "{ev:?}");
+}
+
 // ------------------------------------------------------------------------- the command service
 
 fn service() -> Rig {

@@ -71,6 +71,8 @@ pub struct Counters {
     pub command_errors: u64,
     /// Packets whose gyro or accelerometer was clipped or held ([`crate::imu`]).
     pub imu_repaired: u64,
+    /// Controller ticks whose velocity command the controller refused (`StepInfo::command_rejection`).
+    pub controller_command_rejections: u64,
 }
 
 /// Static configuration of [`Robot`].

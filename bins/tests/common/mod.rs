@@ -39,6 +39,8 @@ pub struct Options {
     pub controller: ControllerSettings,
     pub estimator: EstimatorSettings,
     pub service: bool,
+    /// The constant command (without the service).
+    pub command: [f64; 3],
 }
 
 impl Default for Options {
@@ -48,6 +50,7 @@ impl Default for Options {
             controller: Controller::shipped().expect("controller").settings().clone(),
             estimator: EstimatorSettings::default(),
             service: false,
+            command: [0.0; 3],
         }
     }
 }
@@ -64,7 +67,7 @@ pub fn rig(o: Options) -> Rig {
             SafetySettings { rearm_source: RearmSource::Command, ..o.safety },
         )
     } else {
-        (CommandSource::Constant([0.0; 3]), o.safety)
+        (CommandSource::Constant(o.command), o.safety)
     };
     let out_limits = OutLimits { imu_per_field: true, ..OutLimits::default() };
     let cfg = RobotConfig { safety, command, deadline_ns: 400_000, offsets: cassie_io::JointOffsets::ZERO, out_limits };
