@@ -99,6 +99,7 @@ fn outside<R>(counting: bool, f: impl FnOnce() -> R) -> R {
 
 struct Measured {
     system_calls: usize,
+    system_frees: usize,
     system_bytes: usize,
     pool: rt::PoolStats,
     solver_calls: usize,
@@ -178,14 +179,22 @@ fn measure<C: ControllerTransport, R: RobotTransport>(
         fallbacks: pool1.fallbacks - pool0.fallbacks,
         ..pool1
     };
-    Measured { system_calls: alloc_counter::count(), system_bytes: alloc_counter::bytes(), pool, solver_calls, sends }
+    Measured {
+        system_calls: alloc_counter::count(),
+        system_frees: alloc_counter::frees(),
+        system_bytes: alloc_counter::bytes(),
+        pool,
+        solver_calls,
+        sends,
+    }
 }
 
 fn check(m: &Measured, name: &str, shm: bool) {
     eprintln!(
-        "{name}: {} system-allocator calls ({} B); pool: {} allocations ({} B), peak {} B of {} B, {} fallbacks; {} solver calls, {} sends",
+        "{name}: {} system-allocator calls ({} B), {} system frees; pool: {} allocations ({} B), peak {} B of {} B, {} fallbacks; {} solver calls, {} sends",
         m.system_calls,
         m.system_bytes,
+        m.system_frees,
         m.pool.allocs,
         m.pool.alloc_bytes,
         m.pool.peak,
@@ -195,6 +204,12 @@ fn check(m: &Measured, name: &str, shm: bool) {
         m.sends
     );
     assert_eq!((m.system_calls, m.system_bytes), (0, 0), "{name}: the loop called the system allocator");
+    // Frees of system blocks from the loop's thread: none on the mock link. On shared memory one
+    // was seen in 1000 packets (2026-12-17), not yet traced: this test plays the robot's end and
+    // the operator on the loop's own thread with the pool off, and iceoryx2 may free one of their
+    // blocks there later. Pinned at that, so that a steady free per packet fails.
+    let allowed = if shm { 1 } else { 0 };
+    assert!(m.system_frees <= allowed, "{name}: {} frees of system blocks on the loop's thread", m.system_frees);
     assert_eq!(m.pool.fallbacks, 0, "{name}: the pool ran out");
     // What the pool served: Clarabel's one 404 B block per solver call, and on shared memory one
     // block per iceoryx2 send; nothing else.

@@ -25,6 +25,7 @@ thread_local! {
 }
 static COUNT: AtomicUsize = AtomicUsize::new(0);
 static BYTES: AtomicUsize = AtomicUsize::new(0);
+static FREES: AtomicUsize = AtomicUsize::new(0);
 
 /// The system allocator, counting allocations and reallocations while armed.
 pub struct CountingAllocator;
@@ -43,6 +44,9 @@ unsafe impl GlobalAlloc for CountingAllocator {
         unsafe { System.alloc_zeroed(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        if ARMED.try_with(Cell::get).unwrap_or(false) {
+            FREES.fetch_add(1, Ordering::Relaxed);
+        }
         // SAFETY: same contract as the caller's.
         unsafe { System.dealloc(ptr, layout) }
     }
@@ -77,10 +81,16 @@ pub fn count() -> usize {
 pub fn bytes() -> usize {
     BYTES.load(Ordering::SeqCst)
 }
+/// Frees counted since the last reset (not part of [`count`]: a free is not an allocation, but a
+/// loop that must not call the allocator at all checks both).
+pub fn frees() -> usize {
+    FREES.load(Ordering::SeqCst)
+}
 /// Zeroes the counters.
 pub fn reset() {
     COUNT.store(0, Ordering::SeqCst);
     BYTES.store(0, Ordering::SeqCst);
+    FREES.store(0, Ordering::SeqCst);
 }
 /// Returns the count and zeroes the counters.
 pub fn take() -> usize {
