@@ -13,9 +13,12 @@
 pub mod cli;
 pub mod command;
 pub mod heel;
+pub mod imu;
+pub mod panic_guard;
 pub mod records;
 pub mod robot;
 pub mod robot_config;
+pub mod rt;
 pub mod run;
 pub mod safety;
 pub mod status;
