@@ -14,10 +14,13 @@
 pub mod cli;
 pub mod command;
 pub mod heel;
+pub mod imu;
 pub mod live;
+pub mod panic_guard;
 pub mod records;
 pub mod robot;
 pub mod robot_config;
+pub mod rt;
 pub mod run;
 pub mod safety;
 pub mod status;

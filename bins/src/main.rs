@@ -16,6 +16,12 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
+/// The robot-out checks: the transports leave the IMU to the robot stack, which judges it per
+/// field (`cassie_robot::imu`).
+fn out_limits(args: &Args) -> cassie_io::OutLimits {
+    cassie_io::OutLimits { position_margin: args.position_margin, imu_per_field: true, ..cassie_io::OutLimits::default() }
+}
+
 fn build(args: &Args) -> Result<Robot, String> {
     let settings = ControllerSettings::from_file(&args.settings).map_err(|e| format!("{}: {e}", args.settings.display()))?;
     let cassie = dynamics::Cassie::shipped().map_err(|e| format!("model: {e}"))?;
@@ -50,7 +56,14 @@ fn build(args: &Args) -> Result<Robot, String> {
             }
             CommandSource::Service(CommandSettings { limits, timeout_s: args.command_timeout_ms * 1e-3 })
         }
-        (CommandSourceKind::Radio, Some(vx)) => CommandSource::Constant([vx, args.lateral, args.yaw_rate]),
+        (CommandSourceKind::Radio, Some(vx)) => {
+            // The same check as an operator's command: a typo such as `--speed 50` is refused here.
+            let limits = args.command_limits.limits()?;
+            cassie_io::validate_command(&cassie_io::CommandMsg::velocity(0, vx, args.lateral, args.yaw_rate), &limits).map_err(|e| {
+                format!("--speed/--lateral/--yaw-rate: {e} (bounds: --command-vx-range, --command-vy-max, --command-yaw-rate-max)")
+            })?;
+            CommandSource::Constant([vx, args.lateral, args.yaw_rate])
+        }
         (CommandSourceKind::Radio, None) => CommandSource::Radio([args.radio_scale[0], args.radio_scale[1], args.radio_scale[2]]),
     };
     let offsets = match Some(&args.robot_config).filter(|p| p.as_os_str() != "none") {
@@ -58,7 +71,7 @@ fn build(args: &Args) -> Result<Robot, String> {
         None => JointOffsets::ZERO,
     };
     let logs = cassie_robot::live::open_logs(args.log.as_deref(), args.live)?;
-    let cfg = RobotConfig { safety, command, deadline_ns: (args.deadline_us * 1000.0) as u64, offsets };
+    let cfg = RobotConfig { safety, command, deadline_ns: (args.deadline_us * 1000.0) as u64, offsets, out_limits: out_limits(args) };
     let mut robot = Robot::new(controller, estimator, cfg, logs);
     if let CommandSource::Service(s) = command {
         let settings = ShmSettings::with_prefix(args.shm_prefix.clone());
@@ -75,6 +88,7 @@ fn summary(
     link: cassie_io::LinkStats,
     log: Option<Result<u64, String>>,
     status: Option<StatusStats>,
+    rt: &str,
 ) -> String {
     let s = robot.histogram.summary();
     let c = robot.counters;
@@ -91,8 +105,8 @@ fn summary(
         "{{\"ended_by\":\"{}\",\"latency_us\":{{\"n\":{},\"median\":{:.2},\"p99\":{:.2},\"p999\":{:.2},\"max\":{:.2},\"deadline\":{:.0},\"deadline_misses\":{}}},\
 \"packets\":{},\"bad\":{},\"invalid\":{},\"seq_bad\":{},\"estimator_bad\":{},\"controller_ticks\":{},\"qp_fallback\":{},\"clamped\":{},\
 \"watchdog\":{},\"damping_packets\":{},\"transport_errors\":{},\"link\":{{\"received\":{},\"lost\":{},\"superseded\":{},\"invalid\":{},\"repeated\":{},\"stale\":{}}},\
-\"commands\":{{\"accepted\":{},\"rejected\":{},\"stale\":{},\"timeouts\":{},\"rearm_requests\":{},\"damp_requests\":{},\"errors\":{},\"last_rejected\":\"{}\"}},\
-\"last_invalid\":\"{}\",\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{},\"status\":{}}}",
+\"controller_command_rejections\":{},\"commands\":{{\"accepted\":{},\"rejected\":{},\"stale\":{},\"timeouts\":{},\"rearm_requests\":{},\"damp_requests\":{},\"errors\":{},\"last_rejected\":\"{}\"}},\
+\"last_invalid\":\"{}\",\"bad_fields\":{},\"imu_repaired\":{},\"events\":{},\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{},\"status\":{},\"rt\":{}}}",
         stats.ended_by,
         s.n,
         s.median_us,
@@ -118,6 +132,7 @@ fn summary(
         link.invalid,
         link.repeated,
         link.stale,
+        c.controller_command_rejections,
         k.accepted,
         k.rejected,
         k.stale,
@@ -127,15 +142,44 @@ fn summary(
         c.command_errors,
         robot.commands.last_rejected,
         robot.last_invalid,
+        robot.bad_fields.to_json(),
+        c.imu_repaired,
+        robot.events.total,
         robot.supervisor.damping().map_or("", |r| r.as_str()),
         robot.time(),
         log,
-        status
+        status,
+        rt
     )
+}
+
+/// Every allocation of the loop's thread comes from the real-time pool (`cassie_robot::rt`).
+#[global_allocator]
+static ALLOC: cassie_robot::rt::RtAllocator<std::alloc::System> = cassie_robot::rt::RtAllocator::new(std::alloc::System);
+
+fn rt_json() -> String {
+    cassie_robot::rt::stats().to_json()
+}
+
+/// Real-time set-up of the loop's thread (this one): the pool, `mlockall`, the stack pre-faulted.
+fn rt_setup(args: &Args) -> Result<(), String> {
+    if args.rt_pool_mib == 0 {
+        return Err("--rt-pool-mib must be ≥ 1".into());
+    }
+    cassie_robot::rt::init_pool(args.rt_pool_mib << 20);
+    if !args.no_mlockall
+        && let Err(e) = cassie_robot::rt::lock_memory()
+    {
+        eprintln!("cassie-control: warning: {e} (pages may be swapped or faulted in the loop; run with CAP_IPC_LOCK)");
+    }
+    cassie_robot::rt::prefault_stack();
+    Ok(())
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    // A panic on any thread ends the loop through the damping sequence (exit code 3).
+    cassie_robot::panic_guard::install();
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&stop)) {
@@ -172,13 +216,19 @@ fn main() -> ExitCode {
         }
     };
     let ls = LoopSettings { duration: args.duration.map(Duration::from_secs_f64), ..LoopSettings::default() };
-    let limits = cassie_io::OutLimits { position_margin: args.position_margin, ..cassie_io::OutLimits::default() };
+    if let Err(e) = rt_setup(&args) {
+        eprintln!("cassie-control: {e}");
+        return ExitCode::FAILURE;
+    }
+    let limits = out_limits(&args);
     let (stats, link) = match args.transport {
         TransportKind::Shm => match ShmController::new(&ShmSettings::with_prefix(args.shm_prefix.clone())) {
             Ok(mut l) => {
                 l.set_limits(limits);
                 eprintln!("cassie-control: shm services {}/robot_out, {}/robot_in; running", args.shm_prefix, args.shm_prefix);
+                cassie_robot::rt::enter();
                 let s = run(&mut robot, &mut l, &ls, &stop);
+                cassie_robot::rt::leave();
                 (s, cassie_io::ControllerTransport::stats(&l))
             }
             Err(e) => {
@@ -192,7 +242,9 @@ fn main() -> ExitCode {
                 Ok(mut l) => {
                     l.set_limits(limits);
                     eprintln!("cassie-control: udp {} ↔ {}; running", args.udp_local, args.udp_robot);
+                    cassie_robot::rt::enter();
                     let s = run(&mut robot, &mut l, &ls, &stop);
+                    cassie_robot::rt::leave();
                     (s, cassie_io::ControllerTransport::stats(&l))
                 }
                 Err(e) => {
@@ -207,6 +259,6 @@ fn main() -> ExitCode {
         thread.finish()
     });
     let log = robot.finish_log();
-    println!("{}", summary(&robot, &stats, link, log, status));
-    ExitCode::SUCCESS
+    println!("{}", summary(&robot, &stats, link, log, status, &rt_json()));
+    ExitCode::from(cassie_robot::run::exit_code(&stats))
 }

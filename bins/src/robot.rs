@@ -1,21 +1,22 @@
-//! One robot-out packet in, one user-in out: heel solve, estimator (2 kHz), controller (1 kHz),
-//! supervisor, clamp. Allocation-free after the first packet (the estimator reset allocates a
-//! kinematics scratch once), besides the one allocation per QP solve inside Clarabel.
+//! One robot-out packet in, one user-in out: heel solve, IMU per field ([`crate::imu`]),
+//! estimator (2 kHz), controller (1 kHz), supervisor, clamp. Allocation-free after the first
+//! packet (the estimator reset allocates a kinematics scratch once), besides Clarabel's one
+//! allocation per QP solve, which the binary serves from its real-time pool ([`crate::rt`]).
 
 use crate::command::{CommandLatch, CommandReject, CommandSettings, TimeoutChange};
 use crate::heel::HeelSolver;
-use crate::records::{RobotTick, SafetyEvent, Timing};
-use crate::safety::{DampReason, Mode, PacketFacts, SafetySettings, Supervisor, clamp_torques, damping_torques};
+use crate::imu::{FieldCounts, IMU_BAD_LIMIT, ImuGuard};
+use crate::records::{EventRing, RobotTick, SafetyEvent, Timing};
+use crate::safety::{DampReason, Mode, PacketFacts, Supervisor, clamp_torques, damping_torques};
 use crate::status::StatusSlot;
 use crate::timing::Histogram;
 use cassie_io::model::{MEASURED, MOTOR_JOINT, NUM_MOTORS};
-use cassie_io::status::{FLAG_COMMAND_SERVICE, FLAG_CONTACT_LEFT, FLAG_CONTACT_RIGHT, FLAG_GOOD};
+use cassie_io::status::{FLAG_COMMAND_REJECTED, FLAG_COMMAND_SERVICE, FLAG_CONTACT_LEFT, FLAG_CONTACT_RIGHT, FLAG_GOOD};
 use cassie_io::transport::command::COMMAND_QUEUE;
-use cassie_io::{CassieOut, CassieUserIn, CommandReceiver, HeaderInfo, JointOffsets, Received, SeqStatus, StatusMsg, TransportError};
-use controller::{Controller, TickRecord};
+use cassie_io::{CassieOut, CassieUserIn, CommandReceiver, DecodeError, SeqStatus, StatusMsg, TransportError, validate_imu};
+use controller::Controller;
 use dynamics::{Data, forward_kinematics, point_position};
 use estimator::{EstimatorOutput, EstimatorStatus, SensorSample, StateEstimator};
-use mcap_log::{Channel, MultiLogger};
 use nalgebra::Vector3;
 use std::time::Instant;
 
@@ -24,82 +25,8 @@ pub const PACKET_DT: f64 = 0.0005;
 /// Controller period (s).
 pub const CONTROL_DT: f64 = 0.001;
 
-/// Where the speed command comes from.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum CommandSource {
-    /// A constant (vx, vy m/s, yaw rate rad/s).
-    Constant([f64; 3]),
-    /// The radio sticks: vx = ch0 (LV)·max[0], vy = ch1 (LH)·max[1], yaw rate = ch3 (RH)·max[2].
-    Radio([f64; 3]),
-    /// The operator's command service (see [`crate::command`]); commands are read from the
-    /// receiver given to [`Robot::set_command_receiver`].
-    Service(CommandSettings),
-}
-
-/// A received packet, good or not.
-// Passed by value once per packet on the stack; boxing the large variant would allocate.
-#[allow(clippy::large_enum_variant)]
-#[derive(Clone, Copy, Debug)]
-pub enum Incoming {
-    /// Valid payload (its sequence status may still be bad).
-    Valid(Received<CassieOut>),
-    /// Payload failed validation: header info and the error.
-    Invalid(HeaderInfo, cassie_io::DecodeError),
-}
-
-/// The log channels.
-pub struct Logs {
-    /// The controller's ticks.
-    pub tick: Channel<TickRecord>,
-    /// One record per packet.
-    pub robot: Channel<RobotTick>,
-    /// Safety transitions.
-    pub safety: Channel<SafetyEvent>,
-    /// Timing summaries.
-    pub timing: Channel<Timing>,
-    /// The logger (finished at exit).
-    pub logger: MultiLogger,
-}
-
-/// Counters reported at exit.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Counters {
-    /// Packets processed.
-    pub packets: u64,
-    /// Packets judged bad (invalid, repeated/stale, estimator or heel failure).
-    pub bad: u64,
-    /// Invalid payloads.
-    pub invalid: u64,
-    /// Repeated or stale sequence numbers.
-    pub seq_bad: u64,
-    /// Estimator steps not ok.
-    pub estimator_bad: u64,
-    /// Controller ticks.
-    pub controller_ticks: u64,
-    /// Controller ticks whose command was not the QP's.
-    pub qp_fallback: u64,
-    /// Torques changed by the final clamp.
-    pub clamped: u64,
-    /// Watchdog expiries.
-    pub watchdog: u64,
-    /// Packets sent while damping.
-    pub damping_packets: u64,
-    /// Command-service receive errors other than invalid commands.
-    pub command_errors: u64,
-}
-
-/// Static configuration of [`Robot`].
-#[derive(Clone, Copy, Debug)]
-pub struct RobotConfig {
-    /// Safety settings.
-    pub safety: SafetySettings,
-    /// Command source.
-    pub command: CommandSource,
-    /// Latency deadline (ns).
-    pub deadline_ns: u64,
-    /// Per-robot joint calibration offsets (rad), applied to every robot-out packet.
-    pub offsets: JointOffsets,
-}
+mod types;
+pub use types::{CommandSource, Counters, Incoming, Logs, RobotConfig};
 
 /// The robot-side control stack.
 pub struct Robot {
@@ -133,6 +60,13 @@ pub struct Robot {
     pub last_invalid: &'static str,
     status: Option<StatusSlot>,
     status_msg: StatusMsg,
+    imu: ImuGuard,
+    /// Bad fields by name: invalid packets' fields and repaired IMU fields.
+    pub bad_fields: FieldCounts,
+    /// The last safety events, in memory.
+    pub events: EventRing,
+    /// The controller refused the last tick's velocity command.
+    controller_rejects: bool,
 }
 
 /// Packets between refreshes of the status's latency quantiles (a pass over the histogram).
@@ -152,6 +86,8 @@ impl Robot {
     /// Builds the stack (allocates).
     pub fn new(controller: Controller, estimator: StateEstimator, cfg: RobotConfig, logs: Option<Logs>) -> Self {
         let heel = HeelSolver::new(controller.cassie());
+        let ekf = &estimator.settings().ekf;
+        let imu = ImuGuard::new(&cfg.out_limits, ekf.max_gyro, ekf.max_accel, IMU_BAD_LIMIT);
         Self {
             controller,
             estimator,
@@ -181,6 +117,10 @@ impl Robot {
             last_invalid: "",
             status: None,
             status_msg: StatusMsg::default(),
+            imu,
+            bad_fields: FieldCounts::default(),
+            events: EventRing::default(),
+            controller_rejects: false,
         }
     }
 
@@ -189,14 +129,16 @@ impl Robot {
     }
 
     /// Logs a safety event.
-    pub fn event(&self, event: &'static str, reason: Option<DampReason>) {
+    pub fn event(&mut self, event: &'static str, reason: Option<DampReason>) {
         self.event_str(event, reason.map_or("", DampReason::as_str));
     }
 
     /// Logs a safety event with a free-form (static) reason, e.g. a command field name.
-    fn event_str(&self, event: &'static str, reason: &'static str) {
+    fn event_str(&mut self, event: &'static str, reason: &'static str) {
+        let e = SafetyEvent { t: self.t, event, reason };
+        self.events.push(e);
         if let Some(l) = &self.logs {
-            l.safety.log(self.log_ns(), &SafetyEvent { t: self.t, event, reason });
+            l.safety.log(self.log_ns(), &e);
         }
     }
 
@@ -236,7 +178,8 @@ impl Robot {
         s.flags = flag(matches!(self.cfg.command, CommandSource::Service(_)), FLAG_COMMAND_SERVICE)
             | flag(contacts[0], FLAG_CONTACT_LEFT)
             | flag(contacts[1], FLAG_CONTACT_RIGHT)
-            | flag(good, FLAG_GOOD);
+            | flag(good, FLAG_GOOD)
+            | flag(self.commands.last_was_rejected() || self.controller_rejects, FLAG_COMMAND_REJECTED);
         if let Some(slot) = &self.status {
             slot.store(s);
         }
@@ -344,9 +287,12 @@ impl Robot {
             Incoming::Invalid(info, err) => {
                 self.counters.invalid += 1;
                 self.last_invalid = match err {
-                    cassie_io::DecodeError::WrongLength { .. } => "length",
-                    cassie_io::DecodeError::NonFinite { field, .. } | cassie_io::DecodeError::OutOfRange { field, .. } => field.name,
+                    DecodeError::WrongLength { .. } => "length",
+                    DecodeError::NonFinite { field, .. } | DecodeError::OutOfRange { field, .. } | DecodeError::BadFlag { field, .. } => {
+                        field.name
+                    }
                 };
+                self.bad_fields.add(self.last_invalid);
                 (info, None)
             }
         };
@@ -373,8 +319,8 @@ impl Robot {
         let mut max_rate = 0.0f64;
         if let (Some(o), true) = (out.as_ref(), good) {
             let radio = &o.pelvis.radio;
-            motors_enabled = radio.channel[8] == 1.0 && radio.radio_receiver_signal_good && radio.receiver_medulla_signal_good;
-            calibrated = o.is_calibrated;
+            motors_enabled = radio.channel[8] == 1.0 && radio.signals_good();
+            calibrated = o.calibrated();
             critical_code = o.messages.iter().any(|&c| (600..700).contains(&c));
             drive_fault = o.motors().iter().any(|d| d.status_word & (1 << 3) != 0);
             let mut js = o.joint_state_with_offsets(&self.cfg.offsets);
@@ -393,24 +339,35 @@ impl Robot {
                 }
             }
             let imu = o.imu();
-            if !self.initialized {
+            let check = validate_imu(o, &self.cfg.out_limits);
+            for c in [check.gyro, check.accel, check.orientation, check.aux] {
+                if let Err(DecodeError::NonFinite { field, .. } | DecodeError::OutOfRange { field, .. }) = c {
+                    self.bad_fields.add(field.name);
+                }
+            }
+            let imu_s = self.imu.apply(imu.gyro, imu.accel, &check);
+            self.counters.imu_repaired += u64::from(imu_s.gyro_bad || imu_s.accel_bad);
+            if !self.initialized && imu_s.orientation_ok && imu_s.usable {
                 self.initialize(&js.position, &js.velocity, imu.orientation_wxyz);
             }
-            let sample = SensorSample {
-                t: self.t,
-                gyro: Vector3::from(imu.gyro),
-                accel: Vector3::from(imu.accel),
-                joint_position: js.position,
-                joint_velocity: js.velocity,
-            };
-            let e = self.estimator.step(&sample, None);
-            est_status = e.status.as_str();
-            let est_ok = e.status.is_ok() || matches!(e.status, EstimatorStatus::RejectedDt(estimator::DtFault::TooLarge));
-            if !est_ok {
-                self.counters.estimator_bad += 1;
+            good = heel.ok && imu_s.usable && self.initialized;
+            if self.initialized {
+                let sample = SensorSample {
+                    t: self.t,
+                    gyro: Vector3::from(imu_s.gyro),
+                    accel: Vector3::from(imu_s.accel),
+                    joint_position: js.position,
+                    joint_velocity: js.velocity,
+                };
+                let e = self.estimator.step(&sample, None);
+                est_status = e.status.as_str();
+                let est_ok = e.status.is_ok() || matches!(e.status, EstimatorStatus::RejectedDt(estimator::DtFault::TooLarge));
+                if !est_ok {
+                    self.counters.estimator_bad += 1;
+                }
+                good &= est_ok;
+                self.est = Some(e);
             }
-            good = heel.ok && est_ok;
-            self.est = Some(e);
             self.command = self.command_for(o, t_in);
         }
         if !good {
@@ -439,6 +396,7 @@ impl Robot {
             {
                 let cmd = fsm::Command { vx: self.command[0], vy: self.command[1], yaw_rate: self.command[2] };
                 let (mut tau, info) = self.controller.step(self.t, &e.q, &e.v, cmd, Some(e.contacts));
+                self.note_command_rejection(info.command_rejection);
                 self.counters.clamped += u64::from(clamp_torques(&mut tau));
                 self.counters.controller_ticks += 1;
                 if info.command != osc::Command::Qp {
@@ -487,6 +445,22 @@ impl Robot {
         CassieUserIn::from_motor_torques_clamped(&tau)
     }
 
+    /// The controller refused this tick's velocity command (non-finite or outside its supported
+    /// range; it goes on toward the last accepted one): counted, the status flag set while it
+    /// lasts, an event when it starts (naming the axis) and when it ends.
+    fn note_command_rejection(&mut self, r: Option<fsm::CommandRejection>) {
+        let axis = r.map(|r| match r {
+            fsm::CommandRejection::NonFinite { axis } | fsm::CommandRejection::OutOfRange { axis, .. } => axis,
+        });
+        self.counters.controller_command_rejections += u64::from(axis.is_some());
+        match (self.controller_rejects, axis) {
+            (false, Some(a)) => self.event_str("command_refused_by_controller", a),
+            (true, None) => self.event_str("command_accepted_by_controller", ""),
+            _ => {}
+        }
+        self.controller_rejects = axis.is_some();
+    }
+
     fn note_transition(&mut self, mode: Mode) {
         let now = (mode, self.supervisor.damping());
         if now != self.last_event {
@@ -521,16 +495,17 @@ impl Robot {
         let tau =
             if age <= s.stale_damping_s { damping_torques(&self.motor_velocity, s.damping_gain, s.damping_cap) } else { [0.0; NUM_MOTORS] };
         self.counters.damping_packets += 1;
+        let rec = RobotTick {
+            t: self.t,
+            mode: Mode::Damping as u8,
+            reason: reason.as_str(),
+            seq: "silence",
+            torque: tau,
+            motor_velocity: self.motor_velocity,
+            ..RobotTick::EMPTY
+        };
+        self.last_record = rec;
         if let Some(l) = &self.logs {
-            let rec = RobotTick {
-                t: self.t,
-                mode: Mode::Damping as u8,
-                reason: reason.as_str(),
-                seq: "silence",
-                torque: tau,
-                motor_velocity: self.motor_velocity,
-                ..RobotTick::EMPTY
-            };
             l.robot.log(self.log_ns(), &rec);
         }
         let now_ev = (Mode::Damping, Some(reason));
@@ -565,6 +540,16 @@ impl Robot {
     /// The estimator's latest output (None before the first good packet).
     pub fn estimate(&self) -> Option<EstimatorOutput> {
         self.est
+    }
+
+    /// The record of the last packet (mode, reason, torques sent, …), as logged on `/robot/tick`.
+    pub fn last_tick(&self) -> RobotTick {
+        self.last_record
+    }
+
+    /// The motor velocities of the last good packet (rad/s, joint side, motor order).
+    pub fn motor_velocity(&self) -> [f64; NUM_MOTORS] {
+        self.motor_velocity
     }
 
     /// The velocity command of the last good packet (vx, vy m/s, yaw rate rad/s).

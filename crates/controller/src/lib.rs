@@ -101,6 +101,8 @@ pub struct Controller {
     /// Settling: the other foot (minus pelvis, yaw frame) and the time when settling began.
     settle_from: Vector3<f64>,
     settle_t0: f64,
+    /// Standing after a stop: the pelvis (minus left toe, yaw frame) when it began (NaN: none).
+    stand_from: Vector3<f64>,
     record: TickRecord,
 }
 
@@ -209,6 +211,7 @@ impl Controller {
             speed_correction: Vector2::zeros(),
             settle_from: Vector3::zeros(),
             settle_t0: 0.0,
+            stand_from: Vector3::repeat(f64::NAN),
             record: TickRecord::default(),
         })
     }
@@ -293,7 +296,7 @@ impl Controller {
     pub fn step(&mut self, t: f64, q: &[f64], v: &[f64], command: Command, contacts: Option<[bool; 2]>) -> ([f64; 10], StepInfo) {
         let t0 = *self.t_start.get_or_insert(t);
         let dt = if self.record.t > 0.0 || t > t0 { (t - self.t_last).clamp(0.0, 0.01) } else { self.settings.controller.dt };
-        let backwards = !(t >= self.t_last);
+        let backwards = t.is_nan() || t < self.t_last;
         self.t_last = if backwards { self.t_last } else { t };
         let tf = t - t0;
         self.record.swing = [None; 2]; // set by the running plan (the log's 3D view, crates/viz)
@@ -355,7 +358,7 @@ impl Controller {
             self.fsm_started = false;
         }
         match seq.activity {
-            Activity::Standing | Activity::Starting => self.standing_plan(t, &k, &seq),
+            Activity::Standing | Activity::Starting => self.standing_plan(q, &k, &seq),
             Activity::Settling => self.settling_plan(t, q, v, &k, &seq),
             Activity::Running | Activity::Stopping => {
                 if seq.changed && seq.activity == Activity::Running && !self.fsm_started {
