@@ -17,7 +17,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-SPEEDS = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+SPEEDS = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5]
 EXTRA = [(0.5, 0.3, 0.0), (0.5, -0.3, 0.0), (1.0, 0.0, 0.5), (1.0, 0.0, -0.5)]
 DOC = Path(__file__).resolve().parents[4] / "docs" / "experiments.md"
 
@@ -31,20 +31,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                                              "with --no-doc, so a trial run never replaces the documented figure)")
     p.add_argument("--no-doc", action="store_true", help="do not touch the markdown file")
     p.add_argument("--settings", type=Path, help="controller settings TOML (default: the shipped config/controller.toml)")
+    p.add_argument("--projection", choices=["both", "on", "off"], default="both",
+                   help="rows with the projection on, off, or both (default both)")
 
 
 def _run(cond: tuple[float, float, float, bool], duration: float, settings: str | None = None) -> dict:
     from .sim import simulate
     speed, lateral, yaw, proj = cond
-    r = simulate(duration=duration, speed=speed, lateral=lateral, yaw_rate=yaw, projection=proj, settings=settings)
+    # Averaged after the command ramp (0.5 m/s² from standing) and 2 s more.
+    warmup = max(abs(speed), abs(lateral) / 0.2 * 0.5) / 0.5 + 2.0
+    r = simulate(duration=duration, speed=speed, lateral=lateral, yaw_rate=yaw, projection=proj, settings=settings, warmup=warmup)
     d = json.loads(r.json())
     d["projection"] = proj
     return d
 
 
-def conditions() -> list[tuple[float, float, float, bool]]:
+def conditions(projection: str = "both") -> list[tuple[float, float, float, bool]]:
     base = [(s, 0.0, 0.0) for s in SPEEDS] + EXTRA
-    return [(s, l, y, p) for (s, l, y) in base for p in (True, False)]
+    flags = {"both": (True, False), "on": (True,), "off": (False,)}[projection]
+    return [(s, l, y, p) for (s, l, y) in base for p in flags]
 
 
 def table(rows: list[dict]) -> str:
@@ -88,7 +93,7 @@ def fig4(path: Path, duration: float = 10.0, settings: str | None = None) -> dic
 
 
 def main(args: argparse.Namespace) -> int:
-    conds = conditions()
+    conds = conditions(args.projection)
     rows = []
     args.out.parent.mkdir(parents=True, exist_ok=True)
     try:
@@ -109,9 +114,12 @@ def main(args: argparse.Namespace) -> int:
         args.fig4 = args.out.with_suffix(".fig4.png") if args.no_doc else Path("docs/fig4.png")
     merit = fig4(args.fig4, settings=args.settings.read_text() if args.settings else None)
     flags = f" --settings {args.settings}" if args.settings else ""
+    if args.projection != "both":
+        flags += f" --projection {args.projection}"
     body = [f"Command: `python -m cassie_control speed-table --duration {args.duration:g}{flags}` "
-            f"({_dt.date.today().isoformat()}; {args.duration:g} s per run, speed command ramped at 0.5 m/s², "
-            "speeds averaged after 2 s; settings: " + (f"`{args.settings}`" if args.settings else "the shipped `config/controller.toml`") + ").", "", table(rows), "",
+            f"({_dt.date.today().isoformat()}; {args.duration:g} s per run in the hardware-like simulation, from standing "
+            "(1 s standing, 0.3 s weight shift, then the command ramped at 0.5 m/s²), speeds averaged from the end of "
+            "the ramp plus 2 s; settings: " + (f"`{args.settings}`" if args.settings else "the shipped `config/controller.toml`") + ").", "", table(rows), "",
             f"Fig. 4 reproduction (`{args.fig4}`, 1.0 m/s, 10 s, projection on): peak and RMS of "
             "|Kd(ẏ_des − ẏ)| within ±50 ms of nominal touchdowns, raw vs projected:", "",
             "| objective | raw peak | projected peak | raw RMS | projected RMS |", "|---|---|---|---|---|"]
