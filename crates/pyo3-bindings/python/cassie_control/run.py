@@ -21,7 +21,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--lateral", type=float, default=0.0, help="lateral speed command (m/s, left +)")
     p.add_argument("--yaw-rate", type=float, default=0.0, help="turning rate command (rad/s)")
     p.add_argument("--duration", type=float, default=10.0, help="simulated time (s)")
-    p.add_argument("--warmup", type=float, default=2.0, help="speeds are averaged after this time (s)")
+    p.add_argument("--warmup", type=float, default=2.0, help="speeds are averaged after this time from the run request (s)")
+    p.add_argument("--stand", type=float, default=1.0,
+                   help="stand this long (s) before asking the controller to run and giving it the command; "
+                        "negative: stand the whole run")
     p.add_argument("--no-projection", action="store_true", help="turn the impact-invariant projection off")
     p.add_argument("--projection", action="store_true", help="turn the impact-invariant projection on")
     p.add_argument("--settings", type=Path, help="controller settings TOML (default: config/controller.toml)")
@@ -89,7 +92,8 @@ def main(args: argparse.Namespace) -> int:
                               settings=settings, model=args.model,
                               joint_map=_joint_map(args.joint_map), on_tick=on_tick if hooks else None,
                               progress=not args.quiet, log=args.log, observer=observer, warmup=args.warmup,
-                              realism=realism, keyframe=args.keyframe, start_height=args.start_height)
+                              realism=realism, keyframe=args.keyframe, start_height=args.start_height,
+                              stand=args.stand)
     except (sim.ModelMapError, ValueError) as e:  # a name the model lacks, a bad setting: exit code 2
         print(f"error: {e}", file=sys.stderr)
         return 2
