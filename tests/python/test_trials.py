@@ -183,7 +183,8 @@ def test_contact_source_overrides_the_realism_contact():
     reach the simulation through it (else both trials would run the realism's 5 ms contact)."""
     runs = {}
     for tau in (0.002, 0.02):
-        runs[tau] = trials.run_trial(trials.make_spec(0.0, "off", f"contact={tau:g}", 0, 0.8, "true", realism="hardware"))
+        # 2 s: the controller stands 1 s first, then runs (the contact must change the run).
+        runs[tau] = trials.run_trial(trials.make_spec(0.0, "off", f"contact={tau:g}", 0, 2.0, "true", realism="hardware"))
     assert runs[0.002]["contact_tau"] == 0.002
     strip = lambda r: {k: v for k, v in r.items() if k not in ("sources", "contact_tau", "settings_sha")}  # noqa: E731
     assert strip(runs[0.002]) != strip(runs[0.02])
