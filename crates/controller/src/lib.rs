@@ -16,8 +16,8 @@ mod standing;
 
 use dynamics::{Cassie, Data, forward_kinematics_vel, point_position};
 use fsm::{
-    Activity, Command, CommandFilter, Fsm, GaitInput, GaitPoint, GaitRequest, GaitSchedule, HeadingReference, Mode, SequenceOutput, Sequencer,
-    Side,
+    Activity, Command, CommandFilter, Fsm, GaitInput, GaitPoint, GaitRequest, GaitSchedule, HeadingReference, Mode, SequenceOutput,
+    Sequencer, Side,
 };
 use nalgebra::{Matrix3, UnitQuaternion, Vector2, Vector3};
 use osc::cassie_objectives::{index, running_objectives};
@@ -183,8 +183,11 @@ impl Controller {
         let gait = fsm::GaitSettings { scheduled_durations: true, ..settings.gait };
         let fsm = Fsm::new(gait).map_err(|e| ControllerError::Fsm(e.to_string()))?;
         let sequencer = Self::new_sequencer(&settings)?;
-        let schedule =
-            if settings.gait_schedule.is_empty() { None } else { Some(GaitSchedule::new(&settings.gait_schedule).map_err(|e| ControllerError::Setting(e.to_string()))?) };
+        let schedule = if settings.gait_schedule.is_empty() {
+            None
+        } else {
+            Some(GaitSchedule::new(&settings.gait_schedule).map_err(|e| ControllerError::Setting(e.to_string()))?)
+        };
         let filter = CommandFilter::new(settings.references.command).map_err(|e| ControllerError::Fsm(e.to_string()))?;
         let heading = HeadingReference::new(settings.references.heading).map_err(|e| ControllerError::Fsm(e.to_string()))?;
         let data = Data::new(&cassie.model);
@@ -194,7 +197,13 @@ impl Controller {
             settings,
             fsm,
             fsm_started: false,
-            sequence: SequenceOutput { activity: sequencer.activity(), time_in_activity: 0.0, changed: false, ramp: 0.0, settle_side: Side::Left },
+            sequence: SequenceOutput {
+                activity: sequencer.activity(),
+                time_in_activity: 0.0,
+                changed: false,
+                ramp: 0.0,
+                settle_side: Side::Left,
+            },
             sequencer,
             schedule,
             command_rejection: None,
@@ -393,7 +402,8 @@ impl Controller {
 
     /// Forgets the clock, filters and fallback state: the next step starts the gait anew.
     pub fn reset(&mut self) -> Result<(), ControllerError> {
-        self.fsm = Fsm::new(fsm::GaitSettings { scheduled_durations: true, ..self.settings.gait }).map_err(|e| ControllerError::Fsm(e.to_string()))?;
+        self.fsm = Fsm::new(fsm::GaitSettings { scheduled_durations: true, ..self.settings.gait })
+            .map_err(|e| ControllerError::Fsm(e.to_string()))?;
         self.fsm_started = false;
         self.sequencer = Self::new_sequencer(&self.settings)?;
         self.filter = CommandFilter::new(self.settings.references.command).map_err(|e| ControllerError::Fsm(e.to_string()))?;

@@ -29,7 +29,8 @@ impl Controller {
         let stance_side = mode_now.stance_side().unwrap_or(mode_now.last_stance_side());
         let c = &self.cassie.contacts[stance_side.index()];
         let ground = 0.5
-            * (dynamics::point_position(&self.data, c[0].body, &c[0].point).z + dynamics::point_position(&self.data, c[1].body, &c[1].point).z);
+            * (dynamics::point_position(&self.data, c[0].body, &c[0].point).z
+                + dynamics::point_position(&self.data, c[1].body, &c[1].point).z);
         let gait_in = GaitInput {
             pelvis_height: k.p_pelvis.z - ground,
             pelvis_vertical_velocity: v[2],

@@ -73,12 +73,15 @@ fn controller_stands_then_runs_on_request_with_ramped_first_flights() {
         }
     }
     // Standing, the 0.3 s weight shift, then the gait from left stance.
-    assert_eq!(&seen[..4], &[
-        (Activity::Standing, Mode::LeftStance),
-        (Activity::Starting, Mode::LeftStance),
-        (Activity::Running, Mode::LeftStance),
-        (Activity::Running, Mode::LeftFlight)
-    ]);
+    assert_eq!(
+        &seen[..4],
+        &[
+            (Activity::Standing, Mode::LeftStance),
+            (Activity::Starting, Mode::LeftStance),
+            (Activity::Running, Mode::LeftStance),
+            (Activity::Running, Mode::LeftFlight)
+        ]
+    );
     // The first flights ramp up from 0.03 s toward the gait's 0.10 s (6 steps), never shrinking.
     assert!((flights[0] - 0.03).abs() < 1.5e-3, "{flights:?}");
     assert!(flights.windows(2).all(|w| w[1] >= w[0] - 1e-9), "{flights:?}");
@@ -180,7 +183,9 @@ fn bad_commands_are_refused_and_the_gait_goes_on() {
         let (_, info) = c.step(k as f64 * 1e-3, &q, &v, ok, None);
         assert_eq!(info.command_rejection, None);
     }
-    for (k, bad) in [Command { vx: f64::NAN, ..ok }, Command { vx: 50.0, ..ok }, Command { yaw_rate: f64::INFINITY, ..ok }].iter().enumerate() {
+    for (k, bad) in
+        [Command { vx: f64::NAN, ..ok }, Command { vx: 50.0, ..ok }, Command { yaw_rate: f64::INFINITY, ..ok }].iter().enumerate()
+    {
         let (u, info) = c.step((50 + k) as f64 * 1e-3, &q, &v, *bad, None);
         assert!(info.status.is_usable(), "{bad:?}: {:?}", info.status);
         assert_eq!(info.command, osc::Command::Qp);

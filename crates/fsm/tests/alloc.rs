@@ -33,7 +33,8 @@ fn ten_thousand_ticks_allocate_nothing() {
     alloc_counter::arm();
     for i in 0..10_000u32 {
         let t = f64::from(i) * 0.0005;
-        let input = GaitInput { pelvis_height: 0.85 + 0.05 * (t * 7.0).sin(), pelvis_vertical_velocity: (t * 5.0).cos(), ..GaitInput::NONE };
+        let input =
+            GaitInput { pelvis_height: 0.85 + 0.05 * (t * 7.0).sin(), pelvis_vertical_velocity: (t * 5.0).cos(), ..GaitInput::NONE };
         let a = fixed.update(t, &input).unwrap();
         let b = variable.update(t, &input).unwrap();
         // Error paths must not allocate either.

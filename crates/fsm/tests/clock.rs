@@ -248,7 +248,8 @@ fn contact(left: bool, right: bool) -> GaitInput {
 
 #[test]
 fn early_touchdown_ends_flight_within_one_tick() {
-    let s = GaitSettings { touchdown: fsm::TouchdownSettings { end_flight_on_contact: true, ..Default::default() }, ..GaitSettings::default() };
+    let s =
+        GaitSettings { touchdown: fsm::TouchdownSettings { end_flight_on_contact: true, ..Default::default() }, ..GaitSettings::default() };
     let mut fsm = clock(s);
     let dt = 0.001;
     // LS 0.30 s, then LF; the right foot (landing in RS) touches at 0.345 s, 55 ms before nominal.

@@ -282,7 +282,9 @@ fn out_of_range_commands_are_refused_and_the_ramp_goes_on_toward_the_last_accept
     let v100 = f.output().vx;
     assert!((v100 - 0.05).abs() < 1e-9, "{v100}");
     // 50 m/s, an infinite yaw rate, a lateral beyond range: each refused, the ramp continues at 0.5 m/s².
-    for (k, bad) in [Command { vx: 50.0, ..good }, Command { yaw_rate: f64::INFINITY, ..good }, Command { vy: 0.9, ..good }].iter().enumerate() {
+    for (k, bad) in
+        [Command { vx: 50.0, ..good }, Command { yaw_rate: f64::INFINITY, ..good }, Command { vy: 0.9, ..good }].iter().enumerate()
+    {
         let out = f.update(1e-3, bad).unwrap();
         assert!(f.rejection().is_some(), "{bad:?}");
         assert!((out.vx - (v100 + 0.0005 * (k as f64 + 1.0))).abs() < 1e-9, "{out:?}");

@@ -217,7 +217,14 @@ impl MultiLogger {
     pub fn builder_with(path: Option<&Path>, settings: LoggerSettings, tap: Option<Box<dyn Tap>>) -> Result<LoggerBuilder, LogError> {
         settings.validate()?;
         let Some(path) = path else {
-            return Ok(LoggerBuilder { path: None, settings, out: Output { mcap: None, tap }, sinks: Vec::new(), topics: Vec::new(), on_start: None });
+            return Ok(LoggerBuilder {
+                path: None,
+                settings,
+                out: Output { mcap: None, tap },
+                sinks: Vec::new(),
+                topics: Vec::new(),
+                on_start: None,
+            });
         };
         let path = path.to_path_buf();
         let file = File::create(&path).map_err(|source| LogError::Create { path: path.clone(), source })?;
@@ -233,7 +240,14 @@ impl MultiLogger {
             // with placeholder lengths).
             .disable_seeking(true);
         let writer = options.create(out)?;
-        Ok(LoggerBuilder { path: Some(path), settings, out: Output { mcap: Some(writer), tap }, sinks: Vec::new(), topics: Vec::new(), on_start: None })
+        Ok(LoggerBuilder {
+            path: Some(path),
+            settings,
+            out: Output { mcap: Some(writer), tap },
+            sinks: Vec::new(),
+            topics: Vec::new(),
+            on_start: None,
+        })
     }
 
     /// The log file's path (`None` without a file).

@@ -305,7 +305,8 @@ impl Osc {
             let mut lim = s.torque_limits[k];
             if let (Some(w0), Some(&qd)) = (s.no_load_speed.get(k), v.get(self.motor_v[k])) {
                 let peak = s.peak_torque[k];
-                let curve = if qd.is_finite() { (2.0 * peak * (1.0 - qd.abs() / w0)).clamp(s.speed_limit_floor * peak, peak) } else { peak };
+                let curve =
+                    if qd.is_finite() { (2.0 * peak * (1.0 - qd.abs() / w0)).clamp(s.speed_limit_floor * peak, peak) } else { peak };
                 lim = lim.min(curve);
             }
             self.u_limits[k] = lim;
@@ -320,7 +321,10 @@ impl Osc {
     fn solve_tick(&mut self, cassie: &Cassie, data: &mut Data, input: &OscInput<'_>) -> (QpStatus, u32) {
         self.update_input_limits(input.v);
         let model = &cassie.model;
-        if input.references.len() != self.objectives.len() || input.mode >= crate::objective::MODE_COUNT || !(0.0..=1.0).contains(&input.alpha) {
+        if input.references.len() != self.objectives.len()
+            || input.mode >= crate::objective::MODE_COUNT
+            || !(0.0..=1.0).contains(&input.alpha)
+        {
             return (QpStatus::NanInput, 0);
         }
         if compute_all_terms(model, data, input.q, input.v).is_err() || passive_forces(model, data, input.q, input.v).is_err() {

@@ -51,7 +51,16 @@ impl TickEncoder {
         let urdf = dynamics::cassie::SHIPPED_URDF;
         let tree = LinkTree::new(urdf, &cassie.model)?;
         let data = Data::new(&cassie.model);
-        Ok(Self { json: JsonEncoder::new(), cassie, data, tree, urdf, described: false, last_scene: None, buf: Vec::with_capacity(16 * 1024) })
+        Ok(Self {
+            json: JsonEncoder::new(),
+            cassie,
+            data,
+            tree,
+            urdf,
+            described: false,
+            last_scene: None,
+            buf: Vec::with_capacity(16 * 1024),
+        })
     }
 
     /// The URDF link names (the `/tf` child frames).

@@ -8,7 +8,9 @@
 
 use controller::TickRecord;
 use dynamics::{Cassie, Data, point_position};
-use foxglove::messages::{ArrowPrimitive, Color, LinePrimitive, Point3, Pose, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3};
+use foxglove::messages::{
+    ArrowPrimitive, Color, LinePrimitive, Point3, Pose, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3,
+};
 use nalgebra::{Matrix3, Rotation3, Vector3 as V3};
 
 use crate::tf::{WORLD_FRAME, quaternion};

@@ -18,8 +18,8 @@ fn a_client_receives_every_channel() {
     let tap = LiveTap::start(LiveSettings { port: 0, rate_hz: 200.0, ..LiveSettings::default() }, None).expect("server");
     let port = tap.port();
     assert_ne!(port, 0);
-    let logger = Logger::with_encoder(None, LoggerSettings::default(), Some(Box::new(tap)), TickEncoder::new().expect("encoder"))
-        .expect("logger");
+    let logger =
+        Logger::with_encoder(None, LoggerSettings::default(), Some(Box::new(tap)), TickEncoder::new().expect("encoder")).expect("logger");
 
     let mut request = format!("ws://127.0.0.1:{port}").into_client_request().expect("request");
     request.headers_mut().insert("Sec-WebSocket-Protocol", HeaderValue::from_static("foxglove.sdk.v1"));

@@ -26,10 +26,7 @@ fn read(path: &std::path::Path) -> Read {
     for m in mcap::MessageStream::new(&bytes).expect("mcap") {
         let m = m.expect("message");
         let schema = m.channel.schema.as_ref().expect("schema");
-        out.channels.insert(
-            m.channel.topic.clone(),
-            (schema.name.clone(), schema.encoding.clone(), m.channel.message_encoding.clone()),
-        );
+        out.channels.insert(m.channel.topic.clone(), (schema.name.clone(), schema.encoding.clone(), m.channel.message_encoding.clone()));
         out.messages.entry(m.channel.topic.clone()).or_default().push((m.log_time, m.data.into_owned()));
     }
     let summary = mcap::Summary::read(&bytes).expect("summary").expect("indexed file");
@@ -132,8 +129,7 @@ fn scene_has_swing_feet_and_stance_forces() {
         assert!(s.entities.iter().all(|e| e.frame_id == "world"));
         let contacts = &s.entities[2];
         // One arrow per contact point whose QP force is at least 1 N, FORCE_SCALE m per N.
-        let forces: Vec<f64> =
-            rec.contact_forces.chunks(3).map(|f| Vector3::new(f[0], f[1], f[2]).norm()).filter(|n| *n >= 1.0).collect();
+        let forces: Vec<f64> = rec.contact_forces.chunks(3).map(|f| Vector3::new(f[0], f[1], f[2]).norm()).filter(|n| *n >= 1.0).collect();
         assert_eq!(contacts.arrows.len(), forces.len());
         for (a, n) in contacts.arrows.iter().zip(&forces) {
             assert!((a.shaft_length + a.head_length - n * FORCE_SCALE).abs() < 1e-9);

@@ -100,7 +100,9 @@ impl CommandFilterSettings {
         positive(self.max_yaw_accel, "command.max_yaw_accel")?;
         non_negative(self.lowpass_tau, "command.lowpass_tau")?;
         non_negative(self.yaw_lowpass_tau, "command.yaw_lowpass_tau")?;
-        for (r, field) in [(self.vx_range, "command.vx_range"), (self.vy_range, "command.vy_range"), (self.yaw_rate_range, "command.yaw_rate_range")] {
+        for (r, field) in
+            [(self.vx_range, "command.vx_range"), (self.vy_range, "command.vy_range"), (self.yaw_rate_range, "command.yaw_rate_range")]
+        {
             interval(r, field)?;
             if !(r[0] <= 0.0 && 0.0 <= r[1]) {
                 return Err(FsmError::InvalidSetting { field, reason: "must contain 0 (the command at start-up)" });
@@ -112,7 +114,9 @@ impl CommandFilterSettings {
     /// `None` if `command` is finite and within the supported ranges, else the first reason.
     #[must_use]
     pub fn check(&self, command: &Command) -> Option<CommandRejection> {
-        for (axis, value, range) in [("vx", command.vx, self.vx_range), ("vy", command.vy, self.vy_range), ("yaw_rate", command.yaw_rate, self.yaw_rate_range)] {
+        for (axis, value, range) in
+            [("vx", command.vx, self.vx_range), ("vy", command.vy, self.vy_range), ("yaw_rate", command.yaw_rate, self.yaw_rate_range)]
+        {
             if !value.is_finite() {
                 return Some(CommandRejection::NonFinite { axis });
             }
