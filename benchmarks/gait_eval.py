@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from cassie_control import Controller
+from cassie_control.metrics import longest_run
 from cassie_control.realism import Realism
 from cassie_control.sim import simulate
 from cassie_control.trials import set_toml
@@ -45,14 +46,6 @@ def settings_text(path: str | None, overrides: list[str]) -> str:
         table, name = key.rsplit(".", 1)
         text = set_toml(text, table, name, value)
     return text
-
-
-def longest_run(mask: np.ndarray) -> int:
-    best = cur = 0
-    for x in mask:
-        cur = cur + 1 if x else 0
-        best = max(best, cur)
-    return best
 
 
 def evaluate(job: dict) -> dict:

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from cassie_control import logs, model_path
+from cassie_control.metrics import longest_run
 from cassie_control.realism import Realism
 from cassie_control.sim import FALL_HEIGHT, simulate
 
@@ -47,12 +48,7 @@ def test_joint_rates_stay_within_the_trip_margin_from_standing_on(run_1ms):
     measured = np.delete(v, [6, 14], axis=1).max()  # all but the heel springs (not measured)
     assert measured <= RATE_BOUND, measured
     at_limit = np.abs(tick["u"]) >= np.array([90, 60, 90, 195.2, 40] * 2) * 0.999
-    longest = 0
-    for k in range(10):
-        run = 0
-        for x in at_limit[:, k]:
-            run = run + 1 if x else 0
-            longest = max(longest, run)
+    longest = max(longest_run(at_limit[:, k]) for k in range(10))
     assert longest <= 50, longest
 
 

@@ -352,7 +352,8 @@ impl Controller {
         let k = self.kinematics(v)?;
         // The sequence: standing, starting, running, stopping, settling.
         let cs = &self.settings.references.command;
-        let accepted = cs.check(command).is_none();
+        self.command_rejection = cs.check(command);
+        let accepted = self.command_rejection.is_none();
         let th = self.settings.sequence.command_threshold;
         let active = accepted && (command.vx.abs() > th || command.vy.abs() > th || command.yaw_rate.abs() > th);
         let gait_mode = if self.sequencer.activity().is_gait() { self.fsm.last_output().map(|o| o.mode) } else { None };
@@ -362,7 +363,6 @@ impl Controller {
         let drive = matches!(seq.activity, Activity::Starting | Activity::Running);
         let effective = if drive { *command } else { Command::default() };
         let cmd = self.filter.update(dt.max(1e-6), &effective).ok()?;
-        self.command_rejection = cs.check(command);
         if !seq.activity.is_gait() {
             self.fsm_started = false;
         }

@@ -2,10 +2,10 @@
 //! swing splines, heading, toes and hip yaws, on the gait clock with the speed schedule and the
 //! start ramp; and the projection window.
 
-use fsm::{Command, GaitInput, Mode, SequenceOutput, Side, SwingTrajectory, alpha_at, raibert_footstep, toe_target};
+use fsm::{Command, GaitInput, Mode, SequenceOutput, Side, SwingTrajectory, alpha_at, raibert_footstep};
 use nalgebra::{Vector2, Vector3};
+use osc::Stance;
 use osc::cassie_objectives::{index, mode as osc_mode};
-use osc::{Reference, Stance};
 
 use crate::{Controller, Kinematics, Plan, ProjectionWindow, mode_index, ramp};
 
@@ -48,10 +48,8 @@ impl Controller {
                 self.latched[i] = true;
             }
         }
+        self.clear_references();
         let refs = &mut self.references;
-        for r in refs.iter_mut() {
-            *r = Reference::default();
-        }
         let comp = &self.settings.controller;
         // SLIP pelvis target relative to the stance toe. `leg_length` (eq. 13): the height that
         // keeps the sagittal leg length at L0 as the leg sweeps, z = √(L0² − Δx²), so the knee
@@ -113,15 +111,12 @@ impl Controller {
             let span = (touch - lift).max(1e-3);
             refs[obj].weight_scale = ramp(comp.swing_weight_ramp, (t - lift) / span);
             refs[obj].gain_scale = ramp(comp.swing_gain_ramp, out.time_in_mode / span);
-            // Toe: keep the sole parallel to the ground.
-            let toe_obj = if side == Side::Left { index::LEFT_TOE } else { index::RIGHT_TOE };
-            let cp = &self.cassie.contacts[i];
-            let front = dynamics::point_position(&self.data, cp[0].body, &cp[0].point);
-            let rear = dynamics::point_position(&self.data, cp[1].body, &cp[1].point);
-            if let osc::ObjectiveKind::Joint { v_index } = self.osc.objectives()[toe_obj].kind {
-                refs[toe_obj].y.x = toe_target(q[v_index + 1], &rear, &front);
-            }
         }
+        // Toes: keep the soles parallel to the ground.
+        for side in [Side::Left, Side::Right] {
+            self.flat_toe(q, side);
+        }
+        let refs = &mut self.references;
         // Hip yaw: zero when going straight. To turn at ω, each foot lands yawed by +ω·T_s/2
         // relative to the pelvis and the stance hip unwinds at −ω while the pelvis turns over it
         // (a hip yaw of +δ yaws the foot by +δ, both legs); the authors hold zero.
@@ -136,7 +131,7 @@ impl Controller {
 
         // Projection window: on the clock's touchdowns (the actual one once sensed, with the
         // touchdown rules on) or on the contact sensing's.
-        let (alpha, impact_foot) = match comp.projection_window {
+        let (alpha, impact_foot) = match self.settings.controller.projection_window {
             ProjectionWindow::Nominal => (out.blend.alpha, Some(out.blend.side.index())),
             ProjectionWindow::Detected => {
                 if let Some(c) = contacts {

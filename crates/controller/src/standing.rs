@@ -13,14 +13,14 @@ use crate::{Controller, Kinematics, Plan, lerp, mode_index};
 const STAND_BLEND: f64 = 0.5;
 
 impl Controller {
-    fn clear_references(&mut self) {
+    pub(crate) fn clear_references(&mut self) {
         for r in self.references.iter_mut() {
             *r = Reference::default();
         }
     }
 
     /// `side`'s toe objective: the sole parallel to the ground.
-    fn flat_toe(&mut self, q: &[f64], side: Side) {
+    pub(crate) fn flat_toe(&mut self, q: &[f64], side: Side) {
         let toe_obj = if side == Side::Left { index::LEFT_TOE } else { index::RIGHT_TOE };
         let cp = &self.cassie.contacts[side.index()];
         let front = dynamics::point_position(&self.data, cp[0].body, &cp[0].point);

@@ -214,6 +214,9 @@ impl Sequencer {
         }
         let s = self.settings;
         let request = self.pending.take();
+        if request == Some(GaitRequest::Stand) {
+            self.hold_for_zero = self.hold_for_zero || command_active;
+        }
         let stance_entered = match (mode, self.last_mode) {
             (Some(m), Some(last)) if m != last && m.is_stance() => m.stance_side(),
             _ => None,
@@ -226,13 +229,10 @@ impl Sequencer {
                 if request == Some(GaitRequest::Run) || (by_command && request != Some(GaitRequest::Stand)) {
                     self.enter(Activity::Starting, t);
                     self.ramp = 0.0;
-                } else if request == Some(GaitRequest::Stand) {
-                    self.hold_for_zero = command_active;
                 }
             }
             Activity::Starting => {
                 if request == Some(GaitRequest::Stand) {
-                    self.hold_for_zero = command_active;
                     self.enter(Activity::Standing, t);
                 } else if t - self.since >= s.shift_duration {
                     self.enter(Activity::Running, t);
@@ -241,7 +241,6 @@ impl Sequencer {
             }
             Activity::Running => {
                 if request == Some(GaitRequest::Stand) {
-                    self.hold_for_zero = command_active;
                     self.enter(Activity::Stopping, t);
                 } else if stance_entered.is_some() {
                     self.ramp = (self.ramp + step).min(1.0);
@@ -269,9 +268,6 @@ impl Sequencer {
                     self.enter(Activity::Standing, t);
                 }
             }
-        }
-        if request == Some(GaitRequest::Stand) && matches!(self.activity, Activity::Standing | Activity::Settling | Activity::Stopping) {
-            self.hold_for_zero = self.hold_for_zero || command_active;
         }
         SequenceOutput {
             activity: self.activity,

@@ -105,28 +105,16 @@ def apply_actuation(d: mujoco.MjData, mm: ModelMap, actuation: Actuation) -> Non
 
 
 def _strides_with_flight(air, left_down, t_from: float, min_flight: float = 0.05) -> tuple[int, int]:
-    """Strides (left touchdown to left touchdown, a touchdown = contact after >= 30 ms without)
-    that start after ``t_from`` s, and how many of them hold a both-feet-off interval of at
-    least ``min_flight`` s."""
+    """Strides (left touchdown to left touchdown, a touchdown as in ``metrics.touchdowns``) that
+    start after ``t_from`` s, and how many of them hold a both-feet-off interval of at least
+    ``min_flight`` s."""
+    from .metrics import longest_run, touchdowns
     air = np.asarray(air, dtype=bool)
     down = np.asarray(left_down, dtype=bool)
-    gap = int(round(0.03 / CONTROL_DT))
-    touchdowns = []
-    off = 0
-    for i, c in enumerate(down):
-        if c and off >= gap:
-            touchdowns.append(i)
-        off = 0 if c else off + 1
-    touchdowns = [i for i in touchdowns if i * CONTROL_DT >= t_from]
-    n = with_flight = 0
-    for a, b in zip(touchdowns, touchdowns[1:]):
-        n += 1
-        best = run = 0
-        for x in air[a:b]:
-            run = run + 1 if x else 0
-            best = max(best, run)
-        with_flight += best * CONTROL_DT >= min_flight
-    return n, with_flight
+    t = np.arange(len(down)) * CONTROL_DT
+    starts = [int(round(x / CONTROL_DT)) for x in touchdowns(t, down[:, None])[0] if x >= t_from]
+    with_flight = sum(longest_run(air[a:b]) * CONTROL_DT >= min_flight for a, b in zip(starts, starts[1:]))
+    return max(len(starts) - 1, 0), int(with_flight)
 
 
 def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, yaw_rate: float = 0.0,
