@@ -6,10 +6,12 @@
 //! - [`projection`]: the impact-invariant projection of the velocity error.
 //! - [`qp`]: one fixed-structure Clarabel problem per contact mode, updated in place, with exact
 //!   constraint screening ([`SolvePath`]: no solver call when the unconstrained optimum is
-//!   feasible).
+//!   feasible; for the pyramid, an exact active-set warm path from the last tick's active rows).
+//! - [`active_set`]: that warm path (equality-constrained QP on a working set, KKT-checked).
 //! - [`osc`]: condensation of the authors' QP and the per-tick update with its fallback.
 #![warn(missing_docs)]
 
+pub mod active_set;
 pub mod cassie_objectives;
 pub mod error;
 pub mod objective;

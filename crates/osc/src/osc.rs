@@ -246,10 +246,23 @@ impl Osc {
     pub fn solve_path(&self, stance: Stance) -> SolvePath {
         self.problems[stance as usize].path()
     }
-    /// Clarabel's own primal solution y of the last solve of `stance` (x = y + x̄); zero when
-    /// the solver was skipped.
+    /// The primal solution y of the last solve of `stance` in the solver's variable
+    /// (x = y + x̄): Clarabel's, the active-set warm path's, or zero on the unconstrained path.
     pub fn solver_primal(&self, stance: Stance) -> &[f64] {
         self.problems[stance as usize].solver_primal()
+    }
+    /// The active-set warm path's working set W of `stance` (rows of the constraint matrix of
+    /// [`problem_data`](Self::problem_data), strongest multiplier first): the rows active at the
+    /// last accepted solution, tried first on the next solve. Empty when the path is off
+    /// ([`OscSettings::active_set`]).
+    pub fn active_set(&self, stance: Stance) -> &[usize] {
+        self.problems[stance as usize].active_set()
+    }
+    /// Replaces the working set of `stance` that the next solve tries (for tests, or to seed it):
+    /// a wrong guess costs time, not accuracy. An error names a row the problem does not have or
+    /// a repeated row; with the path off this does nothing.
+    pub fn set_active_set(&mut self, stance: Stance, rows: &[usize]) -> Result<(), OscError> {
+        self.problems[stance as usize].set_active_set(rows)
     }
     /// The condensed QP's solution x = [u; λ_c of the stance feet] of the last solve of
     /// `stance`'s problem (dim `stance.nx()`), unclamped, whatever that solve's status.

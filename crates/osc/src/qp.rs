@@ -21,6 +21,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
 use crate::NU;
+use crate::active_set::ActiveSet;
 use crate::error::{OscError, QpStatus};
 use crate::settings::{FrictionModel, OscSettings};
 
@@ -70,21 +71,31 @@ pub enum SolvePath {
     /// The problem without the box was solved, violated it, and the full problem was solved:
     /// two solver calls.
     WithoutInputLimitsThenFull = 3,
+    /// The active-set warm path (pyramid friction, [`OscSettings::active_set`]): the problem
+    /// with the last solution's active rows held as equalities passed the full problem's KKT
+    /// checks, so it is the optimum: no solver call.
+    ActiveSet = 4,
 }
 
 impl SolvePath {
     /// Number of Clarabel solves on this path.
     pub fn solver_calls(self) -> u32 {
         match self {
-            SolvePath::Unconstrained => 0,
+            SolvePath::Unconstrained | SolvePath::ActiveSet => 0,
             SolvePath::WithoutInputLimits | SolvePath::Full => 1,
             SolvePath::WithoutInputLimitsThenFull => 2,
         }
     }
     /// Every path, in [`code`](Self::code) order.
-    pub const ALL: [SolvePath; 4] =
-        [SolvePath::Unconstrained, SolvePath::WithoutInputLimits, SolvePath::Full, SolvePath::WithoutInputLimitsThenFull];
-    /// A small code for logs: 0 unconstrained, 1 without input limits, 2 full, 3 both.
+    pub const ALL: [SolvePath; 5] = [
+        SolvePath::Unconstrained,
+        SolvePath::WithoutInputLimits,
+        SolvePath::Full,
+        SolvePath::WithoutInputLimitsThenFull,
+        SolvePath::ActiveSet,
+    ];
+    /// A small code for logs: 0 unconstrained, 1 without input limits, 2 full, 3 both, 4 active
+    /// set.
     pub fn code(self) -> u8 {
         self as u8
     }
@@ -99,6 +110,7 @@ impl SolvePath {
             SolvePath::WithoutInputLimits => "without_input_limits",
             SolvePath::Full => "full",
             SolvePath::WithoutInputLimitsThenFull => "without_input_limits_then_full",
+            SolvePath::ActiveSet => "active_set",
         }
     }
 }
@@ -123,6 +135,9 @@ pub(crate) struct ModeProblem {
     /// Constraint screening on (see [`ModeProblem::solve`]) and the last solve's path.
     screen: bool,
     path: SolvePath,
+    /// The active-set warm path and its working set (pyramid friction with screening and
+    /// `active_set` on; see [`crate::active_set`]).
+    warm: Option<ActiveSet>,
     /// The problem's constraint matrix and right-hand side (fixed), kept for export and checks.
     pub a: CscMatrix<f64>,
     pub b: Vec<f64>,
@@ -302,6 +317,11 @@ impl ModeProblem {
             r.solve();
         }
         let b_values = b.clone();
+        let warm = if s.screen_constraints && s.active_set && s.friction == FrictionModel::Pyramid {
+            Some(ActiveSet::new(&a, s.active_set_max_changes, s.active_set_tol)?)
+        } else {
+            None
+        };
         Ok(ModeProblem {
             nx,
             solver,
@@ -315,6 +335,7 @@ impl ModeProblem {
             y_values: vec![0.0; nx],
             screen: s.screen_constraints,
             path: SolvePath::Full,
+            warm,
             a,
             b,
             cones,
@@ -330,7 +351,10 @@ impl ModeProblem {
     /// full problem's optimum. So (1) if the unconstrained minimiser x̄ = −P⁻¹q satisfies every
     /// constraint it is returned without calling the solver; (2) in stance, if x̄ satisfies the
     /// input box, the problem with friction constraints only is solved, and its solution is
-    /// returned if it satisfies the box; (3) otherwise the full problem is solved.
+    /// returned if it satisfies the box; (3) otherwise the full problem is solved. Between (1)
+    /// and (2), for the pyramid model, the active-set warm path ([`crate::active_set`]) returns
+    /// the equality-constrained solution on the last solution's active rows if it passes the full
+    /// problem's KKT checks; W is then updated from whichever path returned.
     pub fn solve<const NX: usize>(
         &mut self,
         p: &nalgebra::SMatrix<f64, NX, NX>,
@@ -355,11 +379,11 @@ impl ModeProblem {
         }
         // Shift to the unconstrained minimiser (module docs).
         self.shift.fill(0.0);
-        let mut definite = false;
-        if let Some(chol) = nalgebra::Cholesky::new(*p) {
+        let chol = nalgebra::Cholesky::new(*p);
+        let definite = chol.is_some();
+        if let Some(chol) = chol.as_ref() {
             let xbar = chol.solve(&(-q));
             self.shift.copy_from_slice(xbar.as_slice());
-            definite = true;
         }
         for k in 0..n {
             self.q_values[k] = q[k] + (0..n).map(|j| p[(k, j)] * self.shift[j]).sum::<f64>();
@@ -378,6 +402,18 @@ impl ModeProblem {
         if screen && in_cones(&self.cones, &self.b_values) {
             self.path = SolvePath::Unconstrained;
             self.y_values.fill(0.0);
+            store_solution(&self.y_values, &self.shift, &mut self.x_values, x);
+            if let Some(w) = self.warm.as_mut() {
+                w.clear();
+            }
+            return (QpStatus::Solved, 0);
+        }
+        // (1b) The active-set warm path (pyramid): exact when it returns.
+        if screen
+            && let (Some(w), Some(chol)) = (self.warm.as_mut(), chol.as_ref())
+            && w.solve(chol.l_dirty(), &self.b_values, &mut self.y_values)
+        {
+            self.path = SolvePath::ActiveSet;
             store_solution(&self.y_values, &self.shift, &mut self.x_values, x);
             return (QpStatus::Solved, 0);
         }
@@ -401,6 +437,9 @@ impl ModeProblem {
                 // The box holds at y iff b_box − A_box y ≥ 0 row by row (rows +u_k, −u_k).
                 let inside = (0..NU).all(|k| sol.x[k] <= self.b_values[2 * k] && -sol.x[k] <= self.b_values[2 * k + 1]);
                 if status.is_usable() && inside && sol.x.iter().all(|v| v.is_finite()) {
+                    if let Some(w) = self.warm.as_mut() {
+                        w.set_from_solution(&sol.s, &sol.z, n_box);
+                    }
                     self.path = SolvePath::WithoutInputLimits;
                     self.y_values.copy_from_slice(&sol.x[..n]);
                     store_solution(&self.y_values, &self.shift, &mut self.x_values, x);
@@ -423,6 +462,13 @@ impl ModeProblem {
         store_solution(&self.y_values, &self.shift, &mut self.x_values, x);
         if status.is_usable() && x.iter().any(|v| !v.is_finite()) {
             return (QpStatus::NumericalError, iterations);
+        }
+        if let Some(w) = self.warm.as_mut() {
+            if status.is_usable() {
+                w.set_from_solution(&sol.s, &sol.z, 0);
+            } else {
+                w.clear();
+            }
         }
         (status, iterations)
     }
@@ -458,8 +504,20 @@ impl ModeProblem {
         &self.x_values
     }
 
-    /// The solver's own last primal solution y (dim nx); zero when the solver was skipped.
+    /// The last primal solution y in the shifted variable (dim nx): Clarabel's, the warm
+    /// path's, or zero on the unconstrained path.
     pub fn solver_primal(&self) -> &[f64] {
         &self.y_values
+    }
+
+    /// The warm path's working set W (rows of [`a`](Self::a)); empty when the path is off.
+    pub fn active_set(&self) -> &[usize] {
+        self.warm.as_ref().map_or(&[], |w| w.working_set())
+    }
+
+    /// Replaces the warm path's working set (for tests and seeding). An error names a bad row;
+    /// with the path off it does nothing.
+    pub fn set_active_set(&mut self, rows: &[usize]) -> Result<(), OscError> {
+        self.warm.as_mut().map_or(Ok(()), |w| w.set(rows))
     }
 }

@@ -90,6 +90,22 @@ pub struct OscSettings {
     /// exact, see [`SolvePath`](crate::SolvePath)). Off: every update solves the full problem.
     /// Default true.
     pub screen_constraints: bool,
+    /// Exact active-set warm path (pyramid friction only; with screening on): before calling
+    /// Clarabel, solve the QP with the rows that were active at this mode's last accepted
+    /// solution held as equalities (a Schur complement on the Cholesky of P that the screening
+    /// already computes), and return that point if it passes the KKT checks of the full problem
+    /// (every row feasible, every multiplier ≥ 0: then it is the convex QP's unique optimum),
+    /// with [`SolvePath::ActiveSet`](crate::SolvePath::ActiveSet) and no solver call. Otherwise
+    /// the screening's Clarabel paths run unchanged. Ignored for [`FrictionModel::Cone`] and with
+    /// `screen_constraints` off. Default true.
+    pub active_set: bool,
+    /// Corrections of the warm path's working set before it gives up: each drops the most
+    /// negative multiplier or adds the most violated row. At most 40 (the rows of the largest
+    /// mode). Default 3.
+    pub active_set_max_changes: u32,
+    /// Relative tolerance of the warm path's KKT checks (primal residual relative to
+    /// 1 + |b′ᵢ| + Σ|aᵢⱼyⱼ|, multipliers relative to 1 + maxⱼ|zⱼ|). In (0, 1e-3]. Default 1e-9.
+    pub active_set_tol: f64,
     /// Impact-invariant projection.
     pub projection: ProjectionSettings,
     /// Fallback when the QP fails: time constant (s) with which the last good input decays.
@@ -130,6 +146,9 @@ impl Default for OscSettings {
             tol_gap: 1e-7,
             tol_feas: 1e-7,
             screen_constraints: true,
+            active_set: true,
+            active_set_max_changes: 3,
+            active_set_tol: 1e-9,
             projection: ProjectionSettings::default(),
             fallback_decay_tau: 0.02,
             fallback_damping_after: 50,
@@ -172,6 +191,12 @@ impl OscSettings {
         positive("tol_gap", self.tol_gap)?;
         positive("tol_feas", self.tol_feas)?;
         positive("projection.rank_tolerance", self.projection.rank_tolerance)?;
+        if self.active_set_max_changes as usize > crate::active_set::M_MAX {
+            return Err(OscError::Setting { what: "active_set_max_changes", reason: "must be <= 40" });
+        }
+        if !(self.active_set_tol.is_finite() && self.active_set_tol > 0.0 && self.active_set_tol <= 1e-3) {
+            return Err(OscError::Setting { what: "active_set_tol", reason: "must be in (0, 1e-3]" });
+        }
         if self.max_iter == 0 {
             return Err(OscError::Setting { what: "max_iter", reason: "must be >= 1" });
         }

@@ -166,9 +166,18 @@ fn constraint_screening_gives_the_full_problems_optimum() {
             }
         }
         eprintln!("{friction:?}: paths {paths:?}");
-        // (The fourth path, WithoutInputLimitsThenFull, is built on purpose in the next test.)
-        for path in [SolvePath::Unconstrained, SolvePath::WithoutInputLimits, SolvePath::Full] {
+        // (The fourth path, WithoutInputLimitsThenFull, is built on purpose in the next test.) The
+        // active-set warm path (pyramid only) starts here from the previous random state's
+        // working set; tests/active_set.rs tests it on its own.
+        let must = match friction {
+            FrictionModel::Pyramid => [SolvePath::Unconstrained, SolvePath::ActiveSet, SolvePath::Full],
+            FrictionModel::Cone => [SolvePath::Unconstrained, SolvePath::WithoutInputLimits, SolvePath::Full],
+        };
+        for path in must {
             assert!(paths.get(&path).copied().unwrap_or(0) > 0, "{friction:?}: path {path:?} never taken: {paths:?}");
+        }
+        if friction == FrictionModel::Cone {
+            assert_eq!(paths.get(&SolvePath::ActiveSet), None, "the warm path is for the pyramid only");
         }
     }
 }
@@ -199,7 +208,8 @@ fn screening_falls_back_to_the_full_problem_when_the_box_is_violated() {
         let Some(k) = (0..10).find(|&k| xf[k].abs() > xbar[k].abs() + 1.0) else { continue };
         let mut limits = vec![1e4; 10];
         limits[k] = 0.5 * (xf[k].abs() + xbar[k].abs());
-        let settings = OscSettings { torque_limits: limits.clone(), ..OscSettings::default() };
+        // The active-set warm path off: it would find this optimum before either Clarabel call.
+        let settings = OscSettings { torque_limits: limits.clone(), active_set: false, ..OscSettings::default() };
         let mut screening = common::osc(&cassie, OscSettings { screen_constraints: true, ..settings.clone() });
         let mut full = common::osc(&cassie, OscSettings { screen_constraints: false, ..settings });
         let a = screening.update(&cassie, &mut data, &input);
