@@ -38,7 +38,7 @@ const SCHEMA: &str = r#"{
     "qp_status": {"type": "integer", "description": "0 solved, 1 almost, 2 max iter, 3 infeasible, 4 numerical, 5 NaN input"},
     "command_kind": {"type": "integer", "description": "0 QP, 1 decaying last good, 2 damping"},
     "iterations": {"type": "integer", "description": "QP solver iterations (summed over solver calls)"},
-    "qp_path": {"type": "integer", "description": "0 unconstrained optimum (no solver call), 1 without input limits, 2 full, 3 without limits then full"},
+    "qp_path": {"type": "integer", "description": "0 unconstrained optimum (no solver call), 1 without input limits, 2 full, 3 without limits then full, 4 active-set warm path (no solver call)"},
     "solve_time": {"type": "number", "description": "OSC update wall time (s)"},
     "contact_forces": {"type": "array", "items": {"type": "number"}, "description": "QP contact forces (N, yaw frame): left front, left rear, right front, right rear x (x, y, z)"},
     "swing_times": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}, "description": "swing spline knot times (s) [left, right] x 3; null: none"},

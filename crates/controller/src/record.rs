@@ -57,7 +57,8 @@ pub struct TickRecord {
     /// QP iterations (summed over solver calls).
     pub iterations: u32,
     /// How the QP was solved (`osc::SolvePath::code`): 0 unconstrained optimum (no solver
-    /// call), 1 without the input limits, 2 full problem, 3 without the limits then full.
+    /// call), 1 without the input limits, 2 full problem, 3 without the limits then full, 4 the
+    /// active-set warm path (no solver call).
     pub qp_path: u8,
     /// Wall time of the OSC update (s).
     pub solve_time: f64,

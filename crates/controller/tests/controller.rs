@@ -162,16 +162,18 @@ fn a_tick_allocates_only_inside_clarabel() {
     let n = 1000;
     alloc_counter::reset();
     alloc_counter::arm();
-    let mut solver_calls = 0;
+    let (mut solver_calls, mut warm) = (0, 0);
     for k in 900..900 + n {
         let (_, info) = c.step(k as f64 * 1e-3, &q, &v, Command { vx: 0.5, vy: 0.0, yaw_rate: 0.1 }, Some([k % 300 < 150, k % 300 >= 150]));
         solver_calls += info.qp_path.solver_calls() as usize;
+        warm += usize::from(info.qp_path == osc::SolvePath::ActiveSet);
     }
     alloc_counter::disarm();
     // Clarabel 0.11.1's solve() allocates exactly once per call (its timers; docs/benchmarks.md);
-    // constraint screening skips the solver on some ticks.
-    assert!(solver_calls > 0, "the solver was never called");
-    assert_eq!(alloc_counter::count(), solver_calls);
+    // constraint screening skips the solver on some ticks, and the active-set warm path (which
+    // allocates nothing) returns the constrained optimum on most of the others.
+    assert!(solver_calls + warm > 0, "no tick had an active constraint");
+    assert_eq!(alloc_counter::count(), solver_calls, "{solver_calls} solver calls, {warm} warm-path ticks");
 }
 
 #[test]
