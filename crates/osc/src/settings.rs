@@ -101,7 +101,8 @@ pub struct OscSettings {
     pub active_set: bool,
     /// Corrections of the warm path's working set before it gives up: each drops the most
     /// negative multiplier or adds the most violated row. At most 40 (the rows of the largest
-    /// mode). Default 3.
+    /// mode). Default 6: on the recorded 2 m/s states, the ticks that follow an unconstrained one
+    /// (W empty) needed up to 5 (with 3, 2 of 560 ticks still went to Clarabel; with 6, none).
     pub active_set_max_changes: u32,
     /// Relative tolerance of the warm path's KKT checks (primal residual relative to
     /// 1 + |b′ᵢ| + Σ|aᵢⱼyⱼ|, multipliers relative to 1 + maxⱼ|zⱼ|). In (0, 1e-3]. Default 1e-9.
@@ -147,7 +148,7 @@ impl Default for OscSettings {
             tol_feas: 1e-7,
             screen_constraints: true,
             active_set: true,
-            active_set_max_changes: 3,
+            active_set_max_changes: 6,
             active_set_tol: 1e-9,
             projection: ProjectionSettings::default(),
             fallback_decay_tau: 0.02,
