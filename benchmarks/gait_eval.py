@@ -9,6 +9,11 @@ torque limit. One JSON line each, then a table.
 
     .venv/bin/python benchmarks/gait_eval.py --speeds 0,1,2,3 --duration 20
     .venv/bin/python benchmarks/gait_eval.py --set gait.stance_duration=0.3 --models ours,menagerie
+    .venv/bin/python benchmarks/gait_eval.py --speeds 0.5,1,2 --stop-at 5,6.3,7.1,8   # stop, then stand
+
+With ``--stop-at``, each run is asked to stand at each of those times (the stop sequence: ramp
+down, settle, stand) and lasts ``--after`` seconds more; "stood" means it did not fall and ended
+standing.
 """
 
 from __future__ import annotations
@@ -52,8 +57,13 @@ def evaluate(job: dict) -> dict:
     model, jm = MODELS[job["model"]]
     joint_map = tomllib.loads(Path(jm).read_text()) if jm else None
     rates, torques, vx = [], [], []
+    stop_at = job.get("stop_at")
+    activity = [""]
 
     def hook(t, ctrl, d):
+        if stop_at is not None and abs(t - stop_at) < 5e-4:
+            ctrl.request_stand()
+        activity[0] = ctrl.activity
         r = ctrl.record()
         rates.append(np.abs(r["v"][6:][MOTOR_V]))
         torques.append(np.abs(r["u"]))
@@ -73,6 +83,7 @@ def evaluate(job: dict) -> dict:
         "peak_rate": {n: round(float(R[:, i].max()), 1) for i, n in enumerate(MOTOR_NAMES)} if len(R) else {},
         "max_rate": round(float(R.max()), 1) if len(R) else math.nan,
         "limit_run": int(max(longest_run(at[:, i]) for i in range(10))) if len(U) else 0,
+        "stop_at": stop_at, "stood": None if stop_at is None else bool(not res.fell and activity[0] == "standing"),
     }
 
 
@@ -86,14 +97,26 @@ def main() -> None:
     ap.add_argument("--stand", type=float, default=1.0)
     ap.add_argument("--realism", choices=["hardware", "ideal"], default="hardware")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--stop-at", default="", help="comma-separated times (s) at which each run is asked to stand")
+    ap.add_argument("--after", type=float, default=7.0, help="with --stop-at: seconds simulated after the stop request")
     a = ap.parse_args()
     text = settings_text(a.settings, a.set)
-    jobs = [{"model": m, "speed": float(s), "settings": text, "duration": a.duration, "stand": a.stand, "realism": a.realism}
-            for m in a.models.split(",") for s in a.speeds.split(",")]
+    stops = [float(x) for x in a.stop_at.split(",") if x.strip()] or [None]
+    jobs = [{"model": m, "speed": float(s), "settings": text, "stand": a.stand, "realism": a.realism, "stop_at": ts,
+             "duration": a.duration if ts is None else ts + a.after}
+            for m in a.models.split(",") for s in a.speeds.split(",") for ts in stops]
     with ProcessPoolExecutor(a.workers) as pool:
         results = list(pool.map(evaluate, jobs))
     for r in results:
         print(json.dumps(r))
+    if stops != [None]:
+        print(f"{'model':10} {'cmd':>5}  stood after a stop at {', '.join(f'{x:g}' for x in stops)} s")
+        for m in a.models.split(","):
+            for sp in a.speeds.split(","):
+                rs = [r for r in results if r["model"] == m and r["speed"] == float(sp)]
+                print(f"{m:10} {float(sp):5.1f}  {sum(r['stood'] for r in rs)}/{len(rs)}  "
+                      + " ".join("." if r["stood"] else "x" for r in rs))
+        return
     print(f"{'model':10} {'cmd':>5} {'fell':>6} {'speed':>6} {'flight':>7} {'max rate':>8} {'limit run':>9}  worst joint")
     for r in results:
         worst = max(r["peak_rate"], key=r["peak_rate"].get) if r["peak_rate"] else "-"

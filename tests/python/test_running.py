@@ -81,10 +81,11 @@ def test_stop_request_ramps_down_settles_and_stands():
         if not acts or acts[-1] != ctrl.activity:
             acts.append(ctrl.activity)
 
-    r = simulate(duration=9.0, speed=0.5, on_tick=hook, stop_on_fall=True)
+    r = simulate(duration=12.0, speed=0.5, on_tick=hook, stop_on_fall=True)
     assert acts == ["standing", "starting", "running", "stopping", "settling", "standing"], acts
-    # Known gap (issue 11 notes): standing after a stop is not yet stable; it holds for >= 0.5 s.
-    assert not r.fell or r.time_to_fall > 7.7, r
+    # It stands on after the stop (about 4 s of standing here): the settling foot is set down so
+    # that the feet's midpoint lies under the pelvis, and the standing yaw is held.
+    assert not r.fell, r
 
 
 def test_log_has_every_tick_and_is_consistent(run_1ms):

@@ -103,6 +103,8 @@ pub struct Controller {
     settle_t0: f64,
     /// Standing after a stop: the pelvis (minus left toe, yaw frame) when it began (NaN: none).
     stand_from: Vector3<f64>,
+    /// Standing: the pelvis yaw it holds (rad, world; latched when standing begins, NaN: none).
+    stand_yaw: f64,
     record: TickRecord,
 }
 
@@ -221,6 +223,7 @@ impl Controller {
             settle_from: Vector3::zeros(),
             settle_t0: 0.0,
             stand_from: Vector3::repeat(f64::NAN),
+            stand_yaw: f64::NAN,
             record: TickRecord::default(),
         })
     }
@@ -412,6 +415,8 @@ impl Controller {
         self.latched = [false; 2];
         self.touchdown_detected = [f64::NEG_INFINITY; 2];
         self.speed_correction = Vector2::zeros();
+        self.stand_from = Vector3::repeat(f64::NAN);
+        self.stand_yaw = f64::NAN;
         self.record = TickRecord::default();
         Ok(())
     }

@@ -12,6 +12,9 @@ use crate::{Controller, Kinematics, Plan, lerp, mode_index};
 /// begins after a stop (s).
 const STAND_BLEND: f64 = 0.5;
 
+/// Farthest fore or aft of the pelvis that settling sets the other foot down (m).
+const SETTLE_REACH: f64 = 0.3;
+
 impl Controller {
     pub(crate) fn clear_references(&mut self) {
         for r in self.references.iter_mut() {
@@ -66,7 +69,14 @@ impl Controller {
             stand
         };
         self.references[index::PELVIS_STAND].y = target;
-        self.hold_heading(&k.quat)?;
+        // The pelvis yaw is held where standing began. The running heading (the pelvis's own
+        // yaw, zero rate) only damps yaw: in double support a yaw drift twists the feet on the
+        // ground until they slip.
+        if seq.changed || !self.stand_yaw.is_finite() {
+            self.stand_yaw = self.heading.target(&k.quat, 0.0).ok()?.yaw;
+        }
+        self.references[index::PELVIS_ROTATION].orientation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.stand_yaw);
+        self.references[index::PELVIS_ROTATION].ydot = Vector3::zeros();
         Some(Plan { mode: Mode::LeftStance, osc_mode: osc_mode::STAND, stance: Stance::Double, alpha: 0.0, impact_foot: None })
     }
 
@@ -91,10 +101,15 @@ impl Controller {
         let from = self.gait_point(0.0, 0.0).rest_length.min(comp.rest_length);
         let (pelvis_obj, lateral) = if s == Side::Left { (index::PELVIS_LEFT_STANCE, -1.0) } else { (index::PELVIS_RIGHT_STANCE, 1.0) };
         self.references[pelvis_obj].y = Vector3::new(0.0, lateral * comp.pelvis_lateral_offset, lerp(from, st.height, progress));
-        // The other foot: beside the stance foot at the standing width, on the ground.
+        // The other foot: at the standing width from the stance foot, on the ground, and fore or
+        // aft of it so that the feet's midpoint lies `stand.x_offset` behind the pelvis, where
+        // standing holds it. A stop leaves the pelvis behind its last footstep (the step that
+        // braked it); a foot set down beside that one would put the centre of mass at the rear
+        // edge of the support and standing would tip backwards.
         let stance_rel = self.liftoff[si];
         let side_sign = if o == Side::Left { 1.0 } else { -1.0 };
-        let target = Vector3::new(stance_rel.x, stance_rel.y + side_sign * st.width, stance_rel.z);
+        let x = (-2.0 * st.x_offset - stance_rel.x).clamp(-SETTLE_REACH, SETTLE_REACH);
+        let target = Vector3::new(x, stance_rel.y + side_sign * st.width, stance_rel.z);
         let mut swing = self.settings.references.swing;
         swing.mid_height = 0.05;
         swing.lift_scale_limits = [1.0, 1.0];
