@@ -50,7 +50,16 @@ fn unique(tag: &str) -> String {
 }
 
 fn robot(command: CommandSource) -> (Robot, std::path::PathBuf) {
-    let controller = Controller::shipped().expect("controller");
+    robot_with(command, true)
+}
+
+/// As [`robot`], with the OSC's active-set warm path on or off (off: every constrained tick
+/// calls Clarabel, whose 404 B per solve the pool must serve).
+fn robot_with(command: CommandSource, active_set: bool) -> (Robot, std::path::PathBuf) {
+    let shipped = Controller::shipped().expect("controller");
+    let mut settings = shipped.settings().clone();
+    settings.osc.active_set = active_set;
+    let controller = Controller::new(shipped.cassie().clone(), settings).expect("controller");
     let cassie = controller.cassie().clone();
     let estimator = StateEstimator::new(&cassie, EstimatorSettings::default()).expect("estimator");
     let path = std::env::temp_dir().join(format!("cassie-control-alloc-{}.mcap", std::process::id()));
@@ -103,6 +112,8 @@ struct Measured {
     system_bytes: usize,
     pool: rt::PoolStats,
     solver_calls: usize,
+    /// Controller ticks whose QP was constrained (a solver call or the active-set warm path).
+    constrained_ticks: usize,
     sends: u64,
 }
 
@@ -120,6 +131,7 @@ fn measure<C: ControllerTransport, R: RobotTransport>(
     let mut stats = LoopStats::default();
     let mut packet = 0u64;
     let mut solver_calls = 0;
+    let mut constrained_ticks = 0;
     let mut sends = 0u64;
     let mut step = |robot: &mut Robot, counting: bool, path: Path| {
         packet += 1;
@@ -154,6 +166,7 @@ fn measure<C: ControllerTransport, R: RobotTransport>(
         if counting && robot.counters.controller_ticks > ticks {
             // Constraint screening makes 0, 1 or 2 solver calls per controller tick.
             solver_calls += robot.controller().record().qp_path_solver_calls();
+            constrained_ticks += usize::from(robot.controller().record().qp_path != 0);
         }
         outside(counting, || while sim.recv_user_in().ok().flatten().is_some() {});
         sends += if counting { link.stats().sent - sent0 } else { 0 };
@@ -185,6 +198,7 @@ fn measure<C: ControllerTransport, R: RobotTransport>(
         system_bytes: alloc_counter::bytes(),
         pool,
         solver_calls,
+        constrained_ticks,
         sends,
     }
 }
@@ -235,10 +249,17 @@ fn every_loop_path_on_the_mock_link_makes_no_system_allocation() {
             assert!(robot.counters.invalid > 900);
         }
         if path == Path::Nominal {
-            assert!(m.solver_calls > 0, "the counted packets solved QPs");
+            assert!(m.constrained_ticks > 0, "the counted packets solved constrained QPs");
         }
         std::fs::remove_file(&file).ok();
     }
+    // The same nominal packets with the warm path off: Clarabel solves, from the pool.
+    let (mut robot, file) = robot_with(CommandSource::Constant([0.5, 0.0, 0.0]), false);
+    let (mut link, mut sim) = mock::pair();
+    let m = measure(&mut robot, &mut link, &mut sim, Path::Nominal, None);
+    check(&m, "Nominal, active set off", false);
+    assert!(m.solver_calls > 0, "the counted packets called Clarabel");
+    std::fs::remove_file(&file).ok();
 }
 
 #[test]
