@@ -141,7 +141,8 @@ fn export<'py>(py: Python<'py>, osc: &Osc, stance: Stance) -> PyResult<Bound<'py
 /// "zero", "nonnegative", "second_order", in row order; Clarabel's form A y + s = b, s ∈ cones,
 /// cost ½yᵀPy + qᵀy), Clarabel's solution `y`, the shift `shift` and `x` = y + shift = [u; λ_c],
 /// plus `status`, `iterations`, `u` (the command), `mode`, `alpha`, and `path` (how the QP was
-/// solved: "unconstrained", "without_input_limits", "full", "without_input_limits_then_full").
+/// solved: "unconstrained", "active_set", "without_input_limits", "full",
+/// "without_input_limits_then_full").
 /// `tol` overrides the shipped `tol_gap` and `tol_feas` (1e-7). `screen_constraints` (default
 /// False, so that every problem reaches Clarabel and the data is what it solved) turns the
 /// OSC's constraint screening on.
