@@ -141,3 +141,33 @@ def test_another_mjcf_through_a_joint_map(tmp_path):
                  realism=IDEAL)
     assert not r.fell
 
+
+
+def test_toe_track_rate_feeds_the_levelling_rate_forward():
+    """With ``references.toe.track_rate`` the swing toe's desired velocity is the time derivative
+    of its levelling target (checked against the target's difference over the ticks), and without
+    it the desired velocity is 0."""
+    from cassie_control import Controller
+    from cassie_control.trials import set_toml
+
+    def swing_toe(track: bool):
+        text = set_toml(Controller.default_settings(), "references.toe", "track_rate", "true" if track else "false")
+        rows = []
+
+        def on_tick(t, c, d):
+            r = c.record()
+            o = r["objectives"]["right_toe"]
+            if c.activity == "running" and o["active"]:
+                rows.append((t, o["values"][0][0], o["values"][3][0]))
+        simulate(duration=3.0, speed=1.0, settings=text, on_tick=on_tick)
+        return np.array(rows)
+
+    on = swing_toe(True)
+    contiguous = np.diff(on[:, 0]) < 1.5e-3
+    fd = np.diff(on[:, 1]) / np.diff(on[:, 0])
+    mid = 0.5 * (on[1:, 2] + on[:-1, 2])
+    err = np.abs(fd - mid)[contiguous]
+    assert np.max(np.abs(mid[contiguous])) > 1.0, "the target moves during swing"
+    assert np.median(err) < 0.05 * np.median(np.abs(mid[contiguous])) + 0.05, (np.median(err), np.median(np.abs(mid)))
+    off = swing_toe(False)
+    assert np.all(off[:, 2] == 0.0)

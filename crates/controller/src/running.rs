@@ -114,7 +114,7 @@ impl Controller {
         }
         // Toes: keep the soles parallel to the ground.
         for side in [Side::Left, Side::Right] {
-            self.flat_toe(q, side);
+            self.flat_toe(q, v, side);
         }
         let refs = &mut self.references;
         // Hip yaw: zero when going straight. To turn at ω, each foot lands yawed by +ω·T_s/2

@@ -1,7 +1,7 @@
 //! Standing (double support: the pelvis held over the feet), the weight shift that starts a
 //! run, and the settling step that ends one.
 
-use fsm::{Activity, Mode, SequenceOutput, Side, SwingTrajectory, toe_target};
+use fsm::{Activity, Mode, SequenceOutput, Side, SwingTrajectory, toe_target, toe_target_rate};
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use osc::cassie_objectives::{index, mode as osc_mode};
 use osc::{Reference, Stance};
@@ -22,14 +22,31 @@ impl Controller {
         }
     }
 
-    /// `side`'s toe objective: the sole parallel to the ground.
-    pub(crate) fn flat_toe(&mut self, q: &[f64], side: Side) {
+    /// `side`'s toe objective: the sole parallel to the ground, and with
+    /// `references.toe.track_rate` the toe rate that keeps it so (the velocity-level kinematics
+    /// of this tick are in `self.data`).
+    pub(crate) fn flat_toe(&mut self, q: &[f64], v: &[f64], side: Side) {
         let toe_obj = if side == Side::Left { index::LEFT_TOE } else { index::RIGHT_TOE };
         let cp = &self.cassie.contacts[side.index()];
         let front = dynamics::point_position(&self.data, cp[0].body, &cp[0].point);
         let rear = dynamics::point_position(&self.data, cp[1].body, &cp[1].point);
         if let osc::ObjectiveKind::Joint { v_index } = self.osc.objectives()[toe_obj].kind {
             self.references[toe_obj].y.x = toe_target(q[v_index + 1], &rear, &front);
+            self.references[toe_obj].ydot.x = if self.settings.references.toe.track_rate {
+                let m = &self.cassie.model;
+                match (
+                    dynamics::point_velocity(m, &self.data, cp[1].body, &cp[1].point),
+                    dynamics::point_velocity(m, &self.data, cp[0].body, &cp[0].point),
+                ) {
+                    (Ok(v_rear), Ok(v_front)) => {
+                        let rate = toe_target_rate(v[v_index], &rear, &front, &v_rear, &v_front);
+                        if rate.is_finite() { rate } else { 0.0 }
+                    }
+                    _ => 0.0,
+                }
+            } else {
+                0.0
+            };
         }
     }
 
@@ -128,7 +145,7 @@ impl Controller {
         } else {
             self.references[foot_obj].y = target;
         }
-        self.flat_toe(q, o);
+        self.flat_toe(q, v, o);
         self.hold_heading(&k.quat)?;
         let mode = if s == Side::Left { Mode::LeftStance } else { Mode::RightStance };
         let stance = if s == Side::Left { Stance::Left } else { Stance::Right };

@@ -49,8 +49,8 @@ pub use error::FsmError;
 pub use mode::{Mode, Side};
 pub use references::{
     Command, CommandFilter, CommandFilterSettings, CommandRejection, HeadingReference, HeadingSettings, HeadingTarget, RaibertSettings,
-    ReferenceSettings, SlipSettings, SlipTargetKind, SwingEndCondition, SwingSample, SwingSettings, SwingTrajectory, clamp_footstep,
-    raibert_footstep, slip_length_target, slip_pelvis_target, toe_target, yaw_of,
+    ReferenceSettings, SlipSettings, SlipTargetKind, SwingEndCondition, SwingSample, SwingSettings, SwingTrajectory, ToeSettings,
+    clamp_footstep, raibert_footstep, slip_length_target, slip_pelvis_target, toe_target, toe_target_rate, yaw_of,
 };
 pub use schedule::{GaitPoint, GaitSchedule, MAX_SCHEDULE_ROWS};
 pub use sequence::{Activity, GaitRequest, SequenceOutput, SequenceSettings, Sequencer};

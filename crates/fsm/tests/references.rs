@@ -4,6 +4,7 @@
 use fsm::{
     Command, CommandFilter, CommandFilterSettings, FsmError, HeadingReference, HeadingSettings, RaibertSettings, Side, SlipSettings,
     SwingEndCondition, SwingSettings, SwingTrajectory, raibert_footstep, slip_length_target, slip_pelvis_target, toe_target,
+    toe_target_rate,
 };
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 
@@ -340,4 +341,35 @@ fn ramping_is_the_rate_limiter_moving_not_the_lowpass_tail() {
     assert!(f.output().vx < 1.0 - 1e-3, "the low-pass tail is still there: {}", f.output().vx);
     f.reset(&Command::default()).unwrap();
     assert_eq!(f.ramping(), [false, false]);
+}
+
+/// The toe target's rate against a central difference of the target along a tilting, yawing,
+/// rolling and moving foot, with the toe joint moving too.
+#[test]
+fn toe_target_rate_is_the_targets_time_derivative() {
+    let points = |t: f64| {
+        let rot = UnitQuaternion::from_euler_angles(0.2 * (3.0 * t).sin(), -0.9 + 1.5 * t, 0.4 * t);
+        let c = Vector3::new(2.0 * t, 0.3 * t * t, 0.1 * (5.0 * t).cos());
+        (rot * Vector3::new(-0.07, 0.0, 0.02) + c, rot * Vector3::new(0.1, 0.01, -0.01) + c)
+    };
+    let q_toe = |t: f64| -1.6 + 0.8 * (2.0 * t).sin();
+    let target = |t: f64| {
+        let (rear, front) = points(t);
+        toe_target(q_toe(t), &rear, &front)
+    };
+    for t in [0.0, 0.13, 0.4, 0.77] {
+        let h = 1e-6;
+        let (rear_p, front_p) = points(t + h);
+        let (rear_m, front_m) = points(t - h);
+        let (rear, front) = points(t);
+        let qd = (q_toe(t + h) - q_toe(t - h)) / (2.0 * h);
+        let rate = toe_target_rate(qd, &rear, &front, &((rear_p - rear_m) / (2.0 * h)), &((front_p - front_m) / (2.0 * h)));
+        let fd = (target(t + 1e-5) - target(t - 1e-5)) / 2e-5;
+        assert!((rate - fd).abs() < 1e-6 * (1.0 + fd.abs()), "t {t}: rate {rate}, difference {fd}");
+        assert!(rate.abs() > 0.1, "t {t}: the test moves the target");
+    }
+    // The foot still and the toe still: no rate; coincident points: NaN.
+    let (rear, front) = points(0.3);
+    assert_eq!(toe_target_rate(0.0, &rear, &front, &Vector3::zeros(), &Vector3::zeros()), 0.0);
+    assert!(toe_target_rate(0.0, &rear, &rear, &Vector3::zeros(), &Vector3::zeros()).is_nan());
 }

@@ -14,7 +14,7 @@ pub use heading::{HeadingReference, HeadingSettings, HeadingTarget, yaw_of};
 pub use raibert::{RaibertSettings, clamp_footstep, raibert_footstep};
 pub use slip::{SlipSettings, SlipTargetKind, slip_length_target, slip_pelvis_target};
 pub use swing::{SwingEndCondition, SwingSample, SwingSettings, SwingTrajectory};
-pub use toe::toe_target;
+pub use toe::{ToeSettings, toe_target, toe_target_rate};
 
 use serde::Deserialize;
 
@@ -34,6 +34,8 @@ pub struct ReferenceSettings {
     pub heading: HeadingSettings,
     /// Command rate limit and low-pass.
     pub command: CommandFilterSettings,
+    /// Toe target (sole parallel to the ground).
+    pub toe: ToeSettings,
 }
 
 impl ReferenceSettings {
@@ -46,6 +48,7 @@ impl ReferenceSettings {
         self.swing.validate()?;
         self.slip.validate()?;
         self.heading.validate()?;
+        self.toe.validate()?;
         self.command.validate()
     }
 }
