@@ -105,6 +105,8 @@ pub struct Controller {
     stand_from: Vector3<f64>,
     /// Standing: the pelvis yaw it holds (rad, world; latched when standing begins, NaN: none).
     stand_yaw: f64,
+    /// Running with `references.heading.hold`: the held heading (rad, world; NaN: none yet).
+    heading_yaw: f64,
     record: TickRecord,
 }
 
@@ -224,6 +226,7 @@ impl Controller {
             settle_t0: 0.0,
             stand_from: Vector3::repeat(f64::NAN),
             stand_yaw: f64::NAN,
+            heading_yaw: f64::NAN,
             record: TickRecord::default(),
         })
     }
@@ -417,6 +420,7 @@ impl Controller {
         self.speed_correction = Vector2::zeros();
         self.stand_from = Vector3::repeat(f64::NAN);
         self.stand_yaw = f64::NAN;
+        self.heading_yaw = f64::NAN;
         self.record = TickRecord::default();
         Ok(())
     }

@@ -72,7 +72,11 @@ impl Controller {
             refs[obj].ydot = Vector3::new(0.0, 0.0, zd);
         }
         // Heading: roll and pitch level, yaw turning at the commanded rate.
-        let heading = self.heading.target(&k.quat, cmd.yaw_rate).ok()?;
+        let heading = if self.settings.references.heading.hold {
+            self.heading.held_target(&k.quat, cmd.yaw_rate, dt, &mut self.heading_yaw).ok()?
+        } else {
+            self.heading.target(&k.quat, cmd.yaw_rate).ok()?
+        };
         refs[index::PELVIS_ROTATION].orientation = heading.orientation;
         refs[index::PELVIS_ROTATION].ydot = heading.angular_velocity;
         // Swing feet: Raibert footstep (eq. 15) and a 3-knot spline from the liftoff position.

@@ -52,6 +52,7 @@ impl Controller {
 
     /// Pelvis level, yaw held (zero yaw rate).
     fn hold_heading(&mut self, quat: &UnitQuaternion<f64>) -> Option<()> {
+        self.heading_yaw = f64::NAN; // a held running heading starts again from the next run's yaw
         let heading = self.heading.target(quat, 0.0).ok()?;
         self.references[index::PELVIS_ROTATION].orientation = heading.orientation;
         self.references[index::PELVIS_ROTATION].ydot = heading.angular_velocity;
@@ -89,6 +90,7 @@ impl Controller {
         // The pelvis yaw is held where standing began. The running heading (the pelvis's own
         // yaw, zero rate) only damps yaw: in double support a yaw drift twists the feet on the
         // ground until they slip.
+        self.heading_yaw = f64::NAN;
         if seq.changed || !self.stand_yaw.is_finite() {
             self.stand_yaw = self.heading.target(&k.quat, 0.0).ok()?.yaw;
         }

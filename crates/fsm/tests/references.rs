@@ -373,3 +373,38 @@ fn toe_target_rate_is_the_targets_time_derivative() {
     assert_eq!(toe_target_rate(0.0, &rear, &front, &Vector3::zeros(), &Vector3::zeros()), 0.0);
     assert!(toe_target_rate(0.0, &rear, &rear, &Vector3::zeros(), &Vector3::zeros()).is_nan());
 }
+
+/// The held heading integrates the commanded yaw rate, stays within `max_hold_error` of a pelvis
+/// that does not follow, starts from the pelvis yaw and wraps across ±π.
+#[test]
+fn held_heading_integrates_the_command_within_its_bound() {
+    let h = HeadingReference::new(HeadingSettings { hold: true, max_hold_error: 0.3, ..Default::default() }).unwrap();
+    let yawed = |y: f64| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), y);
+    let mut held = f64::NAN;
+    let t0 = h.held_target(&yawed(0.5), 1.0, 0.001, &mut held).unwrap();
+    assert_eq!(held, 0.5, "starts from the pelvis yaw");
+    assert_eq!(t0.angular_velocity, Vector3::new(0.0, 0.0, 1.0));
+    // A pelvis that follows the command exactly: the held heading stays on it.
+    for k in 1..=1000 {
+        let y = 0.5 + 0.001 * f64::from(k);
+        let t = h.held_target(&yawed(y), 1.0, 0.001, &mut held).unwrap();
+        assert!((held - y).abs() < 1e-9 && (t.yaw - y).abs() < 1e-9, "tick {k}: held {held}, pelvis {y}");
+    }
+    // A pelvis stuck at 1.5: the held heading runs 0.3 ahead and stops there.
+    for _ in 0..2000 {
+        h.held_target(&yawed(1.5), 1.0, 0.001, &mut held).unwrap();
+    }
+    assert!((held - 1.8).abs() < 1e-9, "{held}");
+    // A pelvis that drifts with no command: the target stays where the heading was.
+    let mut held = f64::NAN;
+    h.held_target(&yawed(0.0), 0.0, 0.001, &mut held).unwrap();
+    let t = h.held_target(&yawed(0.05), 0.0, 0.001, &mut held).unwrap();
+    assert!(held.abs() < 1e-12 && t.yaw.abs() < 1e-12, "{held}");
+    // Across ±π: the error is the short way round.
+    let mut held = 3.1;
+    let t = h.held_target(&yawed(-3.1), 0.0, 0.001, &mut held).unwrap();
+    let err = (t.orientation.inverse() * yawed(-3.1)).angle();
+    assert!((err - (std::f64::consts::TAU - 6.2)).abs() < 1e-9, "{err}");
+    assert!(h.held_target(&yawed(0.0), 0.0, f64::NAN, &mut held).is_err());
+    assert!(HeadingSettings { max_hold_error: -1.0, ..Default::default() }.validate().is_err());
+}
