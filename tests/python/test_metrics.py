@@ -77,6 +77,19 @@ def test_effort_metrics_known_answers():
     # Limits judged on the delivered torque when given (e.g. a delay line that starts at zero).
     e2 = M.effort_metrics(t, u, limits, [2.5], 0.05, 2.0, ["a", "b"], u_applied=np.zeros((n, 2)))
     assert e2["limit_run_max"] == 0 and e2["du_impact_max"] == pytest.approx(5.0)
+    # The 5 N·m step at a gait-mode switch (tick 2500): left out of the "noswitch" figures, with the
+    # tick after it; a step 20 ticks later, not at a switch, stays in.
+    mode = np.zeros(n, int)
+    mode[2500:] = 1
+    u3 = u.copy()
+    u3[2520:, 1] += 3.0
+    e3 = M.effort_metrics(t, u3, limits, [2.5], 0.05, 2.0, ["a", "b"], mode=mode)
+    assert e3["du_impact_max"] == pytest.approx(5.0)
+    assert e3["du_impact_noswitch_max"] == pytest.approx(3.0)
+    y = np.full(99, 0.1)
+    y[69] = 3.0
+    assert e3["du_impact_noswitch_p99"] == pytest.approx(np.percentile(y, 99))
+    assert "du_impact_noswitch_p99" not in e
 
 
 def test_velocity_error_near_impacts():

@@ -20,6 +20,11 @@ Definitions (each function's docstring repeats its own):
   tick), defined for k ≥ 1. ``du_impact_p99`` / ``du_impact_max``: the 99th percentile (linear
   interpolation, numpy's default) and the maximum of |Δu| over the ticks near impacts;
   ``du_all_p99`` / ``du_all_max``: the same over every tick at or after ``warmup``.
+  ``du_impact_noswitch_p99`` / ``_max``: as ``du_impact_*`` without the tick at which the
+  controller's gait mode changes and the tick after it (given the mode per tick): the OSC's
+  objectives and contact set switch there (the stance knee's torque steps by up to ~100 N·m at
+  every liftoff and touchdown, with or without the projection), and with flights ended by the
+  sensed touchdown the liftoff before a touchdown falls inside its window too.
 - **At a torque limit**: motor i at tick k when the torque it delivers, |u_applied[k, i]|, is
   ≥ (1 − ``rel_tol``) · limit[k, i] (``rel_tol`` = 1e-3), with limit[k, i] the limit in force at
   that tick: the motor model's torque–speed limit at the motor's speed when the realism setting
@@ -115,13 +120,15 @@ def at_limit(u: np.ndarray, limits, rel_tol: float = REL_TOL) -> np.ndarray:
 
 
 def effort_metrics(t: np.ndarray, u: np.ndarray, limits, tds: Sequence[float], window: float,
-                   warmup: float, motor_names: Sequence[str] | None = None, u_applied: np.ndarray | None = None) -> dict:
+                   warmup: float, motor_names: Sequence[str] | None = None, u_applied: np.ndarray | None = None,
+                   mode: np.ndarray | None = None) -> dict:
     """Torque-change and torque-limit metrics (module docstring): ``du_impact_p99``,
     ``du_impact_max``, ``du_all_p99``, ``du_all_max`` (N·m per tick, of the command ``u``),
     ``impact_ticks``, ``limit_fraction``, ``limit_fraction_motor``, ``limit_run_max_motor``
     (ticks, dict by motor name), ``limit_run_max``, ``limit_run_max_name``: of ``u_applied``
     (the torque the motors delivered, after any delay and torque–speed clip) if given, else of
-    ``u``, against ``limits`` (see ``at_limit``)."""
+    ``u``, against ``limits`` (see ``at_limit``). With ``mode`` (the gait mode per tick) also
+    ``du_impact_noswitch_p99`` and ``du_impact_noswitch_max``."""
     t = np.asarray(t, float)
     u = np.asarray(u, float)
     du = torque_change(u)
@@ -131,6 +138,14 @@ def effort_metrics(t: np.ndarray, u: np.ndarray, limits, tds: Sequence[float], w
     out["du_impact_p99"], out["du_impact_max"] = _stats(du[near])
     out["du_all_p99"], out["du_all_max"] = _stats(du[after])
     out["impact_ticks"] = int(near.sum())
+    if mode is not None:
+        mode = np.asarray(mode)
+        switch = np.zeros(len(t), bool)
+        if len(t) > 1:
+            changed = mode[1:] != mode[:-1]
+            switch[1:] |= changed
+            switch[2:] |= changed[:-1]
+        out["du_impact_noswitch_p99"], out["du_impact_noswitch_max"] = _stats(du[near & ~switch])
     names = list(motor_names) if motor_names is not None else [str(i) for i in range(u.shape[1])]
     if len(u):
         lim = at_limit(u if u_applied is None else u_applied, limits)

@@ -306,7 +306,7 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
     out.update(M.touchdown_metrics(t_arr, mode, contact, fb, WARMUP, window))
     tds = sorted(x for f in M.touchdowns(t_arr, contact) for x in f)
     out["window"] = window
-    out.update(M.effort_metrics(t_arr, u_cmd[:k], lim[:k], tds, window, WARMUP, st.get("names"), u_applied=u_app[:k]))
+    out.update(M.effort_metrics(t_arr, u_cmd[:k], lim[:k], tds, window, WARMUP, st.get("names"), u_applied=u_app[:k], mode=mode))
     if observer is not None:
         out.update(M.velocity_error_metrics(t_arr, v_true[:k], v_est[:k], tds, window, WARMUP))
     if trace:

@@ -76,7 +76,7 @@ def summarise(rows: list[dict], order: list[str], refs: tuple[str, ...] = REFS) 
              "td_sd": float(np.std(offs)) if len(offs) > 1 else None, "td_mean": float(np.mean(offs)) if offs else None}
         for k in ("peak_foot_pred", "peak_pelvis_pred", "peak_foot_act", "peak_pelvis_act", "peak_foot_raw_pred",
                   "peak_pelvis_raw_pred", "peak_foot_raw_act", "peak_pelvis_raw_act", "du_impact_p99", "du_all_p99",
-                  "limit_fraction", "vel_err_impact_max", "vel_err_impact_p99", "vel_err_rms"):
+                  "limit_fraction", "vel_err_impact_max", "vel_err_impact_p99", "vel_err_rms", "du_impact_noswitch_p99"):
             s[k] = _mean(rs, k)
         for k in ("du_impact_max", "du_all_max", "limit_run_max"):
             s[k] = _max(rs, k)
@@ -89,8 +89,10 @@ def summarise(rows: list[dict], order: list[str], refs: tuple[str, ...] = REFS) 
             b = sum(trials[k]["fell"] and not other[k]["fell"] for k in seeds)  # fell only with this condition
             c = sum(other[k]["fell"] and not trials[k]["fell"] for k in seeds)  # fell only with the reference
             lo, hi, n = _paired_lower(trials, other, "du_impact_p99")
+            lo2, hi2, n2 = _paired_lower(trials, other, "du_impact_noswitch_p99")
             s[f"vs_{ref}"] = {"pairs": len(seeds), "only_this": b, "only_ref": c, "p": sign_test(b, c),
-                              "du_lower": lo, "du_higher": hi, "du_pairs": n, "du_p": sign_test(lo, hi)}
+                              "du_lower": lo, "du_higher": hi, "du_pairs": n, "du_p": sign_test(lo, hi),
+                              "dun_lower": lo2, "dun_higher": hi2, "dun_pairs": n2, "dun_p": sign_test(lo2, hi2)}
         out.append(s)
     return out
 
@@ -131,18 +133,27 @@ def table(summary: list[dict]) -> str:
 def effort_table(summary: list[dict]) -> str:
     """The paper's metrics per cell: torque change near impacts and overall ("max Δu": the largest
     per-tick change over the motors, metrics.torque_change; no "|" in a markdown cell), time at a
-    torque limit, the longest run at a limit, the estimate's velocity error near impacts."""
+    torque limit, the longest run at a limit, the estimate's velocity error near impacts; "without
+    mode switches" leaves out the tick of each gait-mode change and the one after it
+    (metrics.effort_metrics)."""
     lines = ["| speed (m/s) | uncertainty (realism, state) | condition | N | max Δu p99 near TD (N·m/tick, mean) | "
+             "same, without mode switches | "
              "max Δu near TD (max) | max Δu p99 all (mean) | time at a torque limit (%) | longest run at a limit (ticks, max) | "
              f"trials with a run > {LIMIT_RUN_BOUND} ticks | "
-             "‖v̂ − v‖ peak near TD (m/s, mean) | vs off: max Δu p99 lower / higher, p |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "‖v̂ − v‖ peak near TD (m/s, mean) | vs off: max Δu p99 lower / higher, p | same, without mode switches |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def cmp(vs, key):
+        if vs is None or f"{key}_p" not in vs:
+            return "–"
+        c = f"{vs[key + '_lower']} / {vs[key + '_higher']}, p = {vs[key + '_p']:.3g}"
+        return f"**{c}**" if vs[key + "_p"] < 0.05 else c
+
     for s in summary:
         vs = s.get("vs_off")
-        cmp_ = "–" if vs is None else f"{vs['du_lower']} / {vs['du_higher']}, p = {vs['du_p']:.3g}"
-        if vs and vs["du_p"] < 0.05:
-            cmp_ = f"**{cmp_}**"
+        cmp_ = f"{cmp(vs, 'du')} | {cmp(vs, 'dun')}"
         lines.append(f"| {s['speed']:.1f} | {_where(s)} | {s['condition']} | {s['n']} | {_f(s['du_impact_p99'], '{:.1f}')} | "
+                     f"{_f(s.get('du_impact_noswitch_p99'), '{:.1f}')} | "
                      f"{_f(s['du_impact_max'], '{:.1f}')} | {_f(s['du_all_p99'], '{:.1f}')} | "
                      f"{_f(s['limit_fraction'] and s['limit_fraction'] * 100, '{:.2f}')} | {_f(s['limit_run_max'], '{:.0f}')} | "
                      f"{s['limit_run_over']} / {s['n']} | "
