@@ -267,7 +267,10 @@ def stand_pose(m: mujoco.MjModel, d: mujoco.MjData, mm: ModelMap, joint_angles: 
                 mujoco.mj_integratePos(m, d.qpos, dv, 1.0)
                 jac[:, k] = (residual() - r) / 1e-7
                 d.qpos[:] = q0
-            step = np.linalg.lstsq(jac, -r, rcond=None)[0]
+            # rcond cuts the null directions (a ball-joint rod spinning about its own axis moves
+            # no endpoint): with the default cut, the finite-difference noise in those singular
+            # values (~1e-9) gave steps of 1e8 rad that stalled the solve 2 cm from closed.
+            step = np.linalg.lstsq(jac, -r, rcond=1e-6)[0]
             dv = np.zeros(m.nv)
             dv[free] = step
             mujoco.mj_integratePos(m, d.qpos, dv, 1.0)
