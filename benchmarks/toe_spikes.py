@@ -1,0 +1,90 @@
+"""The toe-rate spike after touchdown: per stance, the peak |toe rate| in its first 60 ms, and the
+swing toe's tracking error on the tick before (the sole's tilt from level when it lands).
+
+One run from standing in the hardware-like simulation (true state) per settings variant; prints one
+line per variant with the median, p90 and max of the per-touchdown peaks over the touchdowns after
+3 s, and the mean and s.d. of the landing error. The robot binary damps at 20 rad/s on any joint.
+
+    .venv/bin/python benchmarks/toe_spikes.py --speed 2.5 --duration 60
+    .venv/bin/python benchmarks/toe_spikes.py --speed 3.0 --set references.toe.track_rate=true
+    .venv/bin/python benchmarks/toe_spikes.py --speed 2.5 --variant "references.heading.hold=false;objectives.pelvis_rot.kp=[150.0,200.0,0.0]"
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import mujoco
+import numpy as np
+
+from cassie_control import Controller
+from cassie_control.sim import simulate
+from cassie_control.trials import set_toml
+
+#: Stance modes of the tick record (left stance, right stance) and the side whose toe lands.
+STANCE = {0: 0, 2: 1}
+AFTER = 0.06  # s after touchdown over which the peak is taken
+
+
+def settings_with(items: list[str]) -> str:
+    text = Controller.default_settings()
+    for item in items:
+        key, sep, value = item.partition("=")
+        table, dot, name = key.rpartition(".")
+        if not sep or not dot:
+            raise SystemExit(f"{item!r}: expected table.key=value")
+        text = set_toml(text, table, name, value)
+    return text
+
+
+def measure(speed: float, duration: float, text: str) -> dict:
+    rows = []
+    dof: dict[str, int] = {}
+
+    def on_tick(t, c, d):
+        if not dof:
+            for n in ("toe_left", "toe_right"):
+                dof[n] = int(d.model.jnt_dofadr[mujoco.mj_name2id(d.model, mujoco.mjtObj.mjOBJ_JOINT, n)])
+        r = c.record()
+        o = r["objectives"]
+        rows.append((t, r["mode"], d.qvel[dof["toe_left"]], d.qvel[dof["toe_right"]],
+                     o["left_toe"]["values"][1][0], o["right_toe"]["values"][1][0]))
+
+    res = json.loads(simulate(duration=duration, speed=speed, settings=text, on_tick=on_tick).json())
+    a = np.array(rows)
+    t, mode = a[:, 0], a[:, 1].astype(int)
+    ticks = int(round(AFTER / np.median(np.diff(t))))
+    peaks, errs = [], []
+    for i in range(1, len(a)):
+        if mode[i] != mode[i - 1] and mode[i] in STANCE and t[i] > 3.0:
+            side = STANCE[mode[i]]
+            peaks.append(float(np.max(np.abs(a[i:i + ticks, 2 + side]))))
+            errs.append(float(a[i - 1, 4 + side]))
+    p = np.array(peaks)
+    return {"fell": res["fell"], "time_to_fall": res["time_to_fall"], "mean_speed": round(res["mean_speed"], 3),
+            "touchdowns": len(p), "peak_median": round(float(np.median(p)), 1) if len(p) else None,
+            "peak_p90": round(float(np.percentile(p, 90)), 1) if len(p) else None,
+            "peak_max": round(float(p.max()), 1) if len(p) else None,
+            "landing_error_mean": round(float(np.mean(errs)), 3) if errs else None,
+            "landing_error_sd": round(float(np.std(errs)), 3) if errs else None}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--speed", type=float, default=2.5)
+    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE", help="override of every variant")
+    ap.add_argument("--variant", action="append", default=[], metavar="K=V;K=V",
+                    help="a variant: ';'-separated overrides (repeatable; default: the shipped settings only)")
+    args = ap.parse_args(argv)
+    variants = [""] + args.variant
+    for v in variants:
+        items = args.set + [x for x in v.split(";") if x]
+        out = measure(args.speed, args.duration, settings_with(items))
+        print(json.dumps({"speed": args.speed, "variant": v or "shipped", **out}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
