@@ -177,6 +177,8 @@ def verdicts(summary: list[dict]) -> list[str]:
             if not vs:
                 continue
             word = ("less robust" if vs["only_this"] > vs["only_ref"] else "more robust") if vs["p"] < 0.05 else "no significant difference"
+            if vs["p"] < 0.05:
+                word = f"{s['condition']} {word} than off"
             parts.append(f"{s['condition']} {s['falls']}/{s['n']} vs off {off['falls']}/{off['n']}: {word} (p = {vs['p']:.2g})")
         out.append(f"- {off['speed']:.1f} m/s, {_where(off)}: " + "; ".join(parts))
     return out
@@ -203,6 +205,8 @@ def pooled(summary: list[dict], order: list[str], refs: tuple[str, ...] = REFS) 
                                                                                     kv[0][2], rank.get(kv[0][1], 99))):
         p = sign_test(b, c)
         word = ("less robust" if b > c else "more robust") if p < 0.05 else "no significant difference"
+        if p < 0.05:
+            word = f"{cond} {word} than {ref}"
         out.append(f"- {cond} vs {ref}, {where} ({k} cells, {n} pairs): fell only with {cond} {b}, only with {ref} {c}, "
                    f"p = {p:.2g}: {word}")
     return out
