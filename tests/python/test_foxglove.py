@@ -114,6 +114,7 @@ def test_live_run_serves_every_channel():
     threading.Thread(target=watch, daemon=True).start()
     try:
         assert ready.wait(120) and port, "the run printed no live address"
+        opened = time.monotonic()
         got: set[str] = set()
         topics: dict[int, str] = {}
         with websockets.connect(f"ws://127.0.0.1:{port[0]}", subprotocols=["foxglove.sdk.v1"], open_timeout=20) as ws:
@@ -138,6 +139,9 @@ def test_live_run_serves_every_channel():
         assert got == set(CHANNELS)
     finally:
         proc.wait(timeout=300)
+    # Paced to real time from the first tick: 8 s simulated take at least ~8 s (sleeping can only
+    # lengthen it, whatever the machine; without pacing a fast machine ends the run in ~1.5 s).
+    assert time.monotonic() - opened > 7.0
     assert proc.returncode == 0
     assert json.loads(proc.stdout.read().strip().splitlines()[-1])["fell"] is False
 

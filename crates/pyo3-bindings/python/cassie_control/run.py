@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 import tomllib
 from pathlib import Path
 
@@ -38,7 +39,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--video", type=Path, help="render an MP4 (headless: EGL is picked by itself; says which package is missing)")
     p.add_argument("--live", type=port, nargs="?", const=8765, metavar="PORT",
                    help="serve the log's channels live over Foxglove's WebSocket protocol on 127.0.0.1:PORT "
-                        "(default 8765; 0 = any free port, printed); works with or without --log")
+                        "(default 8765; 0 = any free port, printed); works with or without --log; the run is paced to "
+                        "real time")
     p.add_argument("--live-rate", type=positive_float, default=50.0, metavar="HZ",
                    help="messages per second and channel sent live (default 50; the log keeps every tick)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -96,10 +98,16 @@ def _check_inputs(args: argparse.Namespace, settings: str | None, joint_map: dic
 
 
 class _Live:
-    """``--live``: opens the controller's live server at its first tick (an ``on_tick`` hook)."""
+    """``--live``: opens the controller's live server at its first tick and paces the run to real
+    time from then on (an ``on_tick`` hook): a viewer sees the robot at its own speed, and a run
+    that simulates faster than real time does not end before a client has subscribed."""
+
+    #: Sleep only when the simulation is this far (s) ahead of the wall clock.
+    AHEAD = 0.005
 
     def __init__(self, port: int, rate_hz: float):
         self.port, self.rate_hz, self.ctrl = port, rate_hz, None
+        self.t0 = self.wall0 = 0.0
 
     def __call__(self, t, ctrl, d) -> None:
         if self.ctrl is None:
@@ -107,6 +115,11 @@ class _Live:
             port = ctrl.open_live(self.port, self.rate_hz)
             print(f"live: ws://127.0.0.1:{port} (Foxglove: Open connection → Foxglove WebSocket; "
                   "layout docs/foxglove-layout.json)", file=sys.stderr, flush=True)
+            self.t0, self.wall0 = t, time.monotonic()
+            return
+        ahead = (t - self.t0) - (time.monotonic() - self.wall0)
+        if ahead > self.AHEAD:
+            time.sleep(ahead)
 
     def close(self) -> None:
         if self.ctrl is not None:
