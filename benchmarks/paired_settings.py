@@ -25,6 +25,11 @@ def cell(r: dict) -> tuple:
     return TR.group_key(r) + (r["condition"],)
 
 
+def over_bound(trials: dict[int, dict]) -> int:
+    """Trials that held a motor at its torque limit for more than the bound's ticks."""
+    return sum(1 for r in trials.values() if (r.get("limit_run_max") or 0) > TR.LIMIT_RUN_BOUND)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("inputs", nargs="+", metavar="NAME=FILE.jsonl")
@@ -59,15 +64,14 @@ def main(argv: list[str] | None = None) -> int:
         a = runs[ref][key]
         if not any(key in runs[n] for n in others):
             continue
-        over = lambda rs: sum(1 for r in rs.values() if (r.get("limit_run_max") or 0) > TR.LIMIT_RUN_BOUND)
-        row = [f"{key[0]:g}", key[1], key[3], key[5], f"{sum(r['fell'] for r in a.values())} / {len(a)}", str(over(a))]
+        row = [f"{key[0]:g}", key[1], key[3], key[5], f"{sum(r['fell'] for r in a.values())} / {len(a)}", str(over_bound(a))]
         for n in others:
             b = runs[n].get(key, {})
             seeds = sorted(set(a) & set(b))
             missing += len(set(a) ^ set(b))
             only_b = sum(b[s]["fell"] and not a[s]["fell"] for s in seeds)
             only_a = sum(a[s]["fell"] and not b[s]["fell"] for s in seeds)
-            row += [f"{sum(r['fell'] for r in b.values())} / {len(b)}", str(over(b)), f"{only_b} / {only_a}, p = {TR.sign_test(only_b, only_a):.2g}"]
+            row += [f"{sum(r['fell'] for r in b.values())} / {len(b)}", str(over_bound(b)), f"{only_b} / {only_a}, p = {TR.sign_test(only_b, only_a):.2g}"]
         print("| " + " | ".join(row) + " |")
     if missing:
         print(f"\n{missing} trials have no partner (different cells or seeds): they are not compared.", file=sys.stderr)

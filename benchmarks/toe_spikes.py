@@ -18,24 +18,12 @@ import json
 import mujoco
 import numpy as np
 
-from cassie_control import Controller
 from cassie_control.sim import simulate
-from cassie_control.trials import set_toml
+from gait_eval import settings_text
 
 #: Stance modes of the tick record (left stance, right stance) and the side whose toe lands.
 STANCE = {0: 0, 2: 1}
 AFTER = 0.06  # s after touchdown over which the peak is taken
-
-
-def settings_with(items: list[str]) -> str:
-    text = Controller.default_settings()
-    for item in items:
-        key, sep, value = item.partition("=")
-        table, dot, name = key.rpartition(".")
-        if not sep or not dot:
-            raise SystemExit(f"{item!r}: expected table.key=value")
-        text = set_toml(text, table, name, value)
-    return text
 
 
 def measure(speed: float, duration: float, text: str) -> dict:
@@ -81,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     variants = [""] + args.variant
     for v in variants:
         items = args.set + [x for x in v.split(";") if x]
-        out = measure(args.speed, args.duration, settings_with(items))
+        out = measure(args.speed, args.duration, settings_text(None, items))
         print(json.dumps({"speed": args.speed, "variant": v or "shipped", **out}))
     return 0
 

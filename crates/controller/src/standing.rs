@@ -32,21 +32,14 @@ impl Controller {
         let rear = dynamics::point_position(&self.data, cp[1].body, &cp[1].point);
         if let osc::ObjectiveKind::Joint { v_index } = self.osc.objectives()[toe_obj].kind {
             self.references[toe_obj].y.x = toe_target(q[v_index + 1], &rear, &front);
-            self.references[toe_obj].ydot.x = if self.settings.references.toe.track_rate {
+            let rate = || {
                 let m = &self.cassie.model;
-                match (
-                    dynamics::point_velocity(m, &self.data, cp[1].body, &cp[1].point),
-                    dynamics::point_velocity(m, &self.data, cp[0].body, &cp[0].point),
-                ) {
-                    (Ok(v_rear), Ok(v_front)) => {
-                        let rate = toe_target_rate(v[v_index], &rear, &front, &v_rear, &v_front);
-                        if rate.is_finite() { rate } else { 0.0 }
-                    }
-                    _ => 0.0,
-                }
-            } else {
-                0.0
+                let v_rear = dynamics::point_velocity(m, &self.data, cp[1].body, &cp[1].point).ok()?;
+                let v_front = dynamics::point_velocity(m, &self.data, cp[0].body, &cp[0].point).ok()?;
+                Some(toe_target_rate(v[v_index], &rear, &front, &v_rear, &v_front)).filter(|r| r.is_finite())
             };
+            let track = self.settings.references.toe.track_rate;
+            self.references[toe_obj].ydot.x = if track { rate().unwrap_or(0.0) } else { 0.0 };
         }
     }
 
