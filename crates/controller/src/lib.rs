@@ -348,6 +348,7 @@ impl Controller {
         };
         self.record.fill(t, q, v, &self.filter.output(), &info, impact_foot, &u, solve_time, &self.osc, &self.references);
         self.record.ramp = self.sequence.ramp;
+        self.record.speed_correction = [self.speed_correction.x, self.speed_correction.y];
         (u, info)
     }
 

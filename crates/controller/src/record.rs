@@ -43,6 +43,9 @@ pub struct TickRecord {
     pub activity: u8,
     /// Start ramp of the first strides ∈ [0, 1].
     pub ramp: f64,
+    /// The speed integral's correction added to the (sagittal, lateral) velocity command that
+    /// the Raibert footstep sees (m/s, yaw frame; `controller.speed_integral_gain`).
+    pub speed_correction: [f64; 2],
     /// Projection blend α.
     pub alpha: f64,
     /// Foot of the projection's impact: 0 left, 1 right, −1 none.
@@ -82,6 +85,7 @@ impl Default for TickRecord {
             mode: 0,
             activity: 0,
             ramp: 0.0,
+            speed_correction: [0.0; 2],
             alpha: 0.0,
             impact_foot: -1,
             u: [0.0; 10],

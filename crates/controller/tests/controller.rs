@@ -198,3 +198,35 @@ fn bad_commands_are_refused_and_the_gait_goes_on() {
     let vx = c.record().command[0];
     assert!(vx.is_finite() && vx > 0.0 && vx < 0.5, "{vx}");
 }
+
+/// The speed integral (`controller.speed_integral_*`), seen in the tick record: with the robot
+/// held still under a forward command the error is the whole command, so the correction is held
+/// within `speed_integral_ramp_fraction` × the command while the command ramps, then
+/// grows at gain × error and stops at `speed_integral_limit`.
+#[test]
+fn the_speed_integral_is_bounded_while_ramping_and_saturates_at_its_limit() {
+    let kept: Vec<&str> = DEFAULT_SETTINGS.lines().filter(|l| !l.starts_with("speed_integral_gain") && !l.starts_with("speed_integral_limit")).collect();
+    let text = kept.join("\n").replacen("[controller]\n", "[controller]\nspeed_integral_gain = [2.0, 0.0]\nspeed_integral_limit = 0.25\n", 1);
+    assert!(text.contains("speed_integral_limit = 0.25"), "the shipped file has no [controller] table");
+    let settings = ControllerSettings::from_toml_str(&text).expect("settings");
+    let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
+    let (q, v) = stand();
+    let go = Command { vx: 0.5, vy: 0.0, yaw_rate: 0.0 };
+    let mut ramp_ticks = 0;
+    let mut last = 0.0;
+    for k in 0..2600 {
+        c.step(k as f64 * 1e-3, &q, &v, go, None);
+        let r = c.record();
+        let (cmd, corr) = (r.command[0], r.speed_correction[0]);
+        assert!(corr.is_finite() && (0.0..=0.25 + 1e-12).contains(&corr), "tick {k}: correction {corr}");
+        // The record's command is low-passed after the rate limiter: below 0.4 the limiter (the
+        // ramp the bound follows) is still moving.
+        if cmd < 0.4 {
+            assert!(corr <= 0.1 * cmd + 1e-12, "tick {k}: {corr} above 10 % of the ramping command {cmd}");
+            ramp_ticks += usize::from(corr > 0.0);
+        }
+        last = corr;
+    }
+    assert!(ramp_ticks > 100, "the correction never acted during the ramp ({ramp_ticks} ticks)");
+    assert_eq!(last, 0.25, "the correction did not saturate at speed_integral_limit");
+}

@@ -1,0 +1,125 @@
+"""How close the gait runs to the motors' torque limits, with and without a payload.
+
+One run from standing per (model, speed, payload) in the hardware-like simulation (true state).
+Per run: the applied torque of each motor against the limit in force (the torque–speed curve at
+the joint's speed, `realism.MotorModel`), after `--after` s: the stance knees' |u| median, p95
+and max (N·m), and per motor the longest run of ticks at its limit (`metrics.at_limit`) and the
+number of runs longer than 50 ticks (issue 11's bound). One JSON line per run.
+
+    .venv/bin/python benchmarks/torque_margin.py --speeds 0,2 --payloads 0,5
+    .venv/bin/python benchmarks/torque_margin.py --speeds 2 --payloads 5 --row "*:rest_length=+0.02"
+    .venv/bin/python benchmarks/torque_margin.py --models menagerie --speeds 2 --payloads 5
+
+``--row SPEED:KEY=VALUE`` edits the ``[[gait_schedule]]`` row of that speed (``*``: every row);
+a value with a leading ``+`` or ``-`` (a sign, then a number) is added to the row's value.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import tomllib
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from cassie_control import metrics, model_path, sim
+from cassie_control.realism import MotorModel
+from cassie_control.sources import apply_payload
+from gait_eval import MODELS, settings_text
+
+LIMIT_RUN = 50  # ticks (issue 11)
+
+
+def edit_rows(text: str, edits: list[str]) -> str:
+    """The settings text with ``[[gait_schedule]]`` rows edited (``SPEED:KEY=VALUE``, see the doc)."""
+    head, *rows = re.split(r"^\[\[gait_schedule\]\][ \t]*$", text, flags=re.M)
+    if edits and not rows:
+        raise SystemExit("--row: the settings have no [[gait_schedule]] rows")
+    for e in edits:
+        m = re.fullmatch(r"(\*|[0-9.]+):([a-z_]+)=(.+)", e)
+        if not m:
+            raise SystemExit(f"--row {e!r}: expected SPEED:KEY=VALUE")
+        speed, key, value = m.groups()
+        hit = False
+        for i, r in enumerate(rows):
+            if speed != "*" and float(re.search(r"^speed = ([0-9.]+)", r, re.M).group(1)) != float(speed):
+                continue
+            old = re.search(rf"^{key} = (.+)$", r, re.M)
+            if not old:
+                raise SystemExit(f"--row {e!r}: the row has no {key}")
+            new = f"{float(old.group(1)) + float(value):.4f}" if re.fullmatch(r"[+-][0-9.]+", value) else value
+            rows[i] = r[:old.start(1)] + new + r[old.end(1):]
+            hit = True
+        if not hit:
+            raise SystemExit(f"--row {e!r}: no row at that speed")
+    return "[[gait_schedule]]".join([head, *rows])  # each row part starts with its newline
+
+
+def measure(model: str, speed: float, payload: float, text: str, duration: float, after: float) -> dict:
+    path, jm = MODELS[model]
+    joint_map = tomllib.loads(Path(jm).read_text()) if jm else None
+    m = mujoco.MjModel.from_xml_path(str(path or model_path("mjcf")))
+    if payload:
+        apply_payload(m, payload)
+    st: dict = {}
+    rows = []
+
+    def on_tick(t, c, d):
+        if not st:
+            act = np.asarray(sim.actuator_map(m, c.motor_names, joint_map))
+            st.update(act=act, gear=m.actuator_gear[act, 0], names=list(c.motor_names),
+                      dof=np.array([m.jnt_dofadr[m.actuator_trnid[a, 0]] for a in act]), motors=MotorModel.from_model(m, act))
+        qd = d.qvel[st["dof"]]
+        rows.append((t, *(d.ctrl[st["act"]] * st["gear"]), *st["motors"].limit(qd)))
+
+    res = json.loads(sim.simulate(duration=duration, speed=speed, settings=text, model=m, joint_map=joint_map,
+                                  on_tick=on_tick).json())
+    a = np.array(rows)
+    keep = a[:, 0] >= after
+    n = len(st["names"])
+    u, lim = a[keep, 1:1 + n], a[keep, 1 + n:1 + 2 * n]
+    at = metrics.at_limit(u, lim)
+    knees = [i for i, name in enumerate(st["names"]) if "knee" in name]
+    runs = {}
+    for i, name in enumerate(st["names"]):
+        lengths, run = [], 0
+        for f in at[:, i]:
+            if f:
+                run += 1
+            elif run:
+                lengths.append(run)
+                run = 0
+        lengths.append(run)
+        runs[name] = (max(lengths), sum(x > LIMIT_RUN for x in lengths))
+    worst = max(runs, key=lambda k: runs[k][0])
+    ku = np.abs(u[:, knees])
+    return {"model": model, "speed": speed, "payload_kg": payload, "fell": res["fell"], "time_to_fall": res["time_to_fall"],
+            "knee_u_median": round(float(np.median(ku)), 1), "knee_u_p95": round(float(np.percentile(ku, 95)), 1),
+            "knee_u_max": round(float(ku.max()), 1), "limit_run_max": runs[worst][0], "limit_run_motor": worst,
+            "runs_over_50": int(sum(r[1] for r in runs.values()))}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--settings", default=None, help="settings TOML (default: the shipped config/controller.toml)")
+    ap.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE")
+    ap.add_argument("--row", action="append", default=[], metavar="SPEED:KEY=VALUE")
+    ap.add_argument("--models", default="ours")
+    ap.add_argument("--speeds", default="0,2")
+    ap.add_argument("--payloads", default="0,5", help="kg added to the pelvis")
+    ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument("--after", type=float, default=3.0, help="s from the start: the standing start and weight shift excluded")
+    args = ap.parse_args(argv)
+    text = edit_rows(settings_text(args.settings, args.set), args.row)
+    for model in args.models.split(","):
+        for speed in (float(x) for x in args.speeds.split(",")):
+            for kg in (float(x) for x in args.payloads.split(",")):
+                print(json.dumps(measure(model, speed, kg, text, args.duration, args.after)), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
