@@ -1,5 +1,6 @@
 """The toe-rate spike after touchdown: per stance, the peak |toe rate| in its first 60 ms, and the
-swing toe's tracking error on the tick before (the sole's tilt from level when it lands).
+swing toe's tracking error on the tick before (the sole's tilt from level when it lands), their
+correlation, and how many peaks pass the toe motor's no-load speed.
 
 One run from standing in the hardware-like simulation (true state) per settings variant; prints one
 line per variant with the median, p90 and max of the per-touchdown peaks over the touchdowns after
@@ -24,6 +25,7 @@ from gait_eval import settings_text
 #: Stance modes of the tick record (left stance, right stance) and the side whose toe lands.
 STANCE = {0: 0, 2: 1}
 AFTER = 0.06  # s after touchdown over which the peak is taken
+TOE_NO_LOAD = 5500 / 50 * 2 * np.pi / 60  # rad/s, joint side: the toe rotor's no-load speed / gear
 
 
 def measure(speed: float, duration: float, text: str) -> dict:
@@ -55,7 +57,12 @@ def measure(speed: float, duration: float, text: str) -> dict:
             "peak_p90": round(float(np.percentile(p, 90)), 1) if len(p) else None,
             "peak_max": round(float(p.max()), 1) if len(p) else None,
             "landing_error_mean": round(float(np.mean(errs)), 3) if errs else None,
-            "landing_error_sd": round(float(np.std(errs)), 3) if errs else None}
+            "landing_error_sd": round(float(np.std(errs)), 3) if errs else None,
+            # Does a more tilted landing give a larger spike? (Pearson r over the touchdowns.)
+            "r_landing_error_peak": round(float(np.corrcoef(np.abs(errs), p)[0, 1]), 2) if len(p) > 2 else None,
+            # Touchdowns whose spike passes the toe motor's no-load speed, where the motor model
+            # (Agility's, both directions) gives no torque at all: nothing brakes the toe there.
+            "peaks_over_no_load": int(np.sum(p > TOE_NO_LOAD))}
 
 
 def main(argv: list[str] | None = None) -> int:
