@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import tomllib
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -45,12 +46,46 @@ LIMITS = np.array([112.5, 112.5, 195.2, 195.2, 45.0] * 2)
 
 
 def settings_text(path: str | None, overrides: list[str]) -> str:
+    """The settings file (default: the shipped one) with ``TABLE.KEY=VALUE`` overrides; a speed
+    schedule row is ``gait_schedule[SPEED].KEY=VALUE`` (``gait_schedule[*]``: every row; a value
+    of a sign then a number, ``+0.02``, is added to the row's value)."""
     text = Path(path).read_text() if path else Controller.default_settings()
     for kv in overrides:
         key, value = kv.split("=", 1)
+        row = re.fullmatch(r"gait_schedule\[(\*|[0-9.]+)\]\.([a-z_]+)", key)
+        if row:
+            text = edit_rows(text, [f"{row.group(1)}:{row.group(2)}={value}"])
+            continue
         table, name = key.rsplit(".", 1)
         text = set_toml(text, table, name, value)
     return text
+
+
+def edit_rows(text: str, edits: list[str]) -> str:
+    """The settings text with ``[[gait_schedule]]`` rows edited: ``SPEED:KEY=VALUE`` (``*``: every
+    row; a value of a sign then a number, ``+0.02``, is added to the row's value)."""
+    head, *rows = re.split(r"^\[\[gait_schedule\]\][ \t]*$", text, flags=re.M)
+    if edits and not rows:
+        raise SystemExit("gait_schedule override: the settings have no [[gait_schedule]] rows")
+    for e in edits:
+        m = re.fullmatch(r"(\*|[0-9.]+):([a-z_]+)=(.+)", e)
+        if not m:
+            raise SystemExit(f"gait_schedule override {e!r}: expected gait_schedule[SPEED].KEY=VALUE")
+        speed, key, value = m.groups()
+        hit = False
+        for i, r in enumerate(rows):
+            if speed != "*" and float(re.search(r"^speed = ([0-9.]+)", r, re.M).group(1)) != float(speed):
+                continue
+            old = re.search(rf"^{key} = (.+)$", r, re.M)
+            if not old:
+                raise SystemExit(f"gait_schedule override {e!r}: the row has no {key}")
+            new = f"{float(old.group(1)) + float(value):.4f}" if re.fullmatch(r"[+-][0-9.]+", value) else value
+            rows[i] = r[:old.start(1)] + new + r[old.end(1):]
+            hit = True
+        if not hit:
+            raise SystemExit(f"gait_schedule override {e!r}: no row at that speed")
+    return "[[gait_schedule]]".join([head, *rows])  # each row part starts with its newline
+
 
 
 def evaluate(job: dict) -> dict:

@@ -7,18 +7,17 @@ and max (N·m), and per motor the longest run of ticks at its limit (`metrics.at
 number of runs longer than 50 ticks (issue 11's bound). One JSON line per run.
 
     .venv/bin/python benchmarks/torque_margin.py --speeds 0,2 --payloads 0,5
-    .venv/bin/python benchmarks/torque_margin.py --speeds 2 --payloads 5 --row "*:rest_length=+0.02"
+    .venv/bin/python benchmarks/torque_margin.py --speeds 2 --payloads 5 --set "gait_schedule[*].rest_length=+0.02"
     .venv/bin/python benchmarks/torque_margin.py --models menagerie --speeds 2 --payloads 5
 
-``--row SPEED:KEY=VALUE`` edits the ``[[gait_schedule]]`` row of that speed (``*``: every row);
-a value with a leading ``+`` or ``-`` (a sign, then a number) is added to the row's value.
+``--set`` takes ``gait_eval.settings_text``'s overrides, among them a speed-schedule row:
+``gait_schedule[SPEED].KEY=VALUE``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import re
 import tomllib
 from pathlib import Path
 
@@ -31,31 +30,6 @@ from cassie_control.sources import apply_payload
 from gait_eval import MODELS, settings_text
 
 LIMIT_RUN = 50  # ticks (issue 11)
-
-
-def edit_rows(text: str, edits: list[str]) -> str:
-    """The settings text with ``[[gait_schedule]]`` rows edited (``SPEED:KEY=VALUE``, see the doc)."""
-    head, *rows = re.split(r"^\[\[gait_schedule\]\][ \t]*$", text, flags=re.M)
-    if edits and not rows:
-        raise SystemExit("--row: the settings have no [[gait_schedule]] rows")
-    for e in edits:
-        m = re.fullmatch(r"(\*|[0-9.]+):([a-z_]+)=(.+)", e)
-        if not m:
-            raise SystemExit(f"--row {e!r}: expected SPEED:KEY=VALUE")
-        speed, key, value = m.groups()
-        hit = False
-        for i, r in enumerate(rows):
-            if speed != "*" and float(re.search(r"^speed = ([0-9.]+)", r, re.M).group(1)) != float(speed):
-                continue
-            old = re.search(rf"^{key} = (.+)$", r, re.M)
-            if not old:
-                raise SystemExit(f"--row {e!r}: the row has no {key}")
-            new = f"{float(old.group(1)) + float(value):.4f}" if re.fullmatch(r"[+-][0-9.]+", value) else value
-            rows[i] = r[:old.start(1)] + new + r[old.end(1):]
-            hit = True
-        if not hit:
-            raise SystemExit(f"--row {e!r}: no row at that speed")
-    return "[[gait_schedule]]".join([head, *rows])  # each row part starts with its newline
 
 
 def measure(model: str, speed: float, payload: float, text: str, duration: float, after: float) -> dict:
@@ -106,14 +80,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--settings", default=None, help="settings TOML (default: the shipped config/controller.toml)")
     ap.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE")
-    ap.add_argument("--row", action="append", default=[], metavar="SPEED:KEY=VALUE")
     ap.add_argument("--models", default="ours")
     ap.add_argument("--speeds", default="0,2")
     ap.add_argument("--payloads", default="0,5", help="kg added to the pelvis")
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--after", type=float, default=3.0, help="s from the start: the standing start and weight shift excluded")
     args = ap.parse_args(argv)
-    text = edit_rows(settings_text(args.settings, args.set), args.row)
+    text = settings_text(args.settings, args.set)
     for model in args.models.split(","):
         for speed in (float(x) for x in args.speeds.split(",")):
             for kg in (float(x) for x in args.payloads.split(",")):
