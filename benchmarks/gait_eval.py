@@ -9,6 +9,7 @@ torque limit. One JSON line each, then a table.
 
     .venv/bin/python benchmarks/gait_eval.py --speeds 0,1,2,3 --duration 20
     .venv/bin/python benchmarks/gait_eval.py --set gait.stance_duration=0.3 --models ours,menagerie
+    .venv/bin/python benchmarks/gait_eval.py --speeds 2.5 --set "gait_schedule[2.5].rest_length=0.945"
     .venv/bin/python benchmarks/gait_eval.py --speeds 0.5,1,2 --stop-at 5,6.3,7.1,8   # stop, then stand
 
 With ``--stop-at``, each run is asked to stand at each of those times (the stop sequence: ramp
