@@ -77,7 +77,7 @@ def edit_rows(text: str, edits: list[str]) -> str:
         for i, r in enumerate(rows):
             if speed != "*" and float(re.search(r"^speed = ([0-9.]+)", r, re.M).group(1)) != float(speed):
                 continue
-            old = re.search(rf"^{key} = (.+)$", r, re.M)
+            old = re.search(rf"^{key} = ([^#\n]*[^#\s])", r, re.M)  # the value, without a trailing comment
             if not old:
                 raise SystemExit(f"gait_schedule override {e!r}: the row has no {key}")
             new = f"{float(old.group(1)) + float(value):.4f}" if re.fullmatch(r"[+-][0-9.]+", value) else value
