@@ -2,12 +2,14 @@
 swing toe's tracking error on the tick before (the sole's tilt from level when it lands), their
 correlation, and how many peaks pass the toe motor's no-load speed.
 
-One run from standing in the hardware-like simulation (true state) per settings variant; prints one
+One run from standing in the hardware-like simulation (true state, or with ``--estimate`` the
+InEKF's estimate) per settings variant; prints one
 line per variant with the median, p90 and max of the per-touchdown peaks over the touchdowns after
 3 s, and the mean and s.d. of the landing error. The robot binary damps at 20 rad/s on any joint.
 
     .venv/bin/python benchmarks/toe_spikes.py --speed 2.5 --duration 60
     .venv/bin/python benchmarks/toe_spikes.py --speed 3.0 --set references.toe.track_rate=true
+    .venv/bin/python benchmarks/toe_spikes.py --speed 2.5 --estimate   # the InEKF in the loop
     .venv/bin/python benchmarks/toe_spikes.py --speed 2.5 --variant "references.heading.hold=false;objectives.pelvis_rot.kp=[150.0,200.0,0.0]"
 """
 
@@ -19,6 +21,7 @@ import json
 import mujoco
 import numpy as np
 
+from cassie_control.estimation import EstimatorObserver
 from cassie_control.sim import simulate
 from gait_eval import settings_text
 
@@ -28,7 +31,7 @@ AFTER = 0.06  # s after touchdown over which the peak is taken
 TOE_NO_LOAD = 5500 / 50 * 2 * np.pi / 60  # rad/s, joint side: the toe rotor's no-load speed / gear
 
 
-def measure(speed: float, duration: float, text: str) -> dict:
+def measure(speed: float, duration: float, text: str, estimate: bool = False, seed: int = 0) -> dict:
     rows = []
     dof: dict[str, int] = {}
 
@@ -41,7 +44,8 @@ def measure(speed: float, duration: float, text: str) -> dict:
         rows.append((t, r["mode"], d.qvel[dof["toe_left"]], d.qvel[dof["toe_right"]],
                      o["left_toe"]["values"][1][0], o["right_toe"]["values"][1][0]))
 
-    res = json.loads(simulate(duration=duration, speed=speed, settings=text, on_tick=on_tick).json())
+    observer = EstimatorObserver(noise=True, seed=seed) if estimate else None
+    res = json.loads(simulate(duration=duration, speed=speed, settings=text, on_tick=on_tick, observer=observer).json())
     a = np.array(rows)
     t, mode = a[:, 0], a[:, 1].astype(int)
     ticks = int(round(AFTER / np.median(np.diff(t))))
@@ -70,14 +74,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--speed", type=float, default=2.5)
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE", help="override of every variant")
+    ap.add_argument("--estimate", action="store_true",
+                    help="the controller runs on the InEKF's estimate (simulated sensors with noise), as on the robot")
+    ap.add_argument("--seed", type=int, default=0, help="the sensor noise's seed with --estimate")
     ap.add_argument("--variant", action="append", default=[], metavar="K=V;K=V",
                     help="a variant: ';'-separated overrides (repeatable; default: the shipped settings only)")
     args = ap.parse_args(argv)
     variants = [""] + args.variant
     for v in variants:
         items = args.set + [x for x in v.split(";") if x]
-        out = measure(args.speed, args.duration, settings_text(None, items))
-        print(json.dumps({"speed": args.speed, "variant": v or "shipped", **out}))
+        out = measure(args.speed, args.duration, settings_text(None, items), args.estimate, args.seed)
+        print(json.dumps({"speed": args.speed, "state": "estimate" if args.estimate else "true", "variant": v or "shipped", **out}))
     return 0
 
 

@@ -4,7 +4,7 @@
 # load falls on all of them alike). Each process is pinned to its own core at SCHED_FIFO 40.
 #   bins/scripts/latency.sh OUT_DIR NAME=BINARY [NAME=BINARY ...]
 # Env: RUNS (3), DURATION (20), SPEEDS ("1.0 2.0"), LOG (1; 0 runs without the MCAP log), ROBOT_ARGS (more
-# arguments for the binary, e.g. "--command-vx-range=-1,3" for runs above 2 m/s). Writes OUT_DIR/NAME_SPEED_RUN.{robot,bridge}.json
+# arguments for the binary, e.g. "--command-vx-range -1 3" for runs above 2 m/s). Writes OUT_DIR/NAME_SPEED_RUN.{robot,bridge}.json
 # (and OUT_DIR/NAME_SPEED_RUN.mcap with LOG=1) and prints one line per run: name speed run median p99 p999 max misses(>400 µs) fell mean_speed.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
