@@ -16,12 +16,14 @@ line per variant with the median, p90 and max of the per-touchdown peaks over th
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 
 import mujoco
 import numpy as np
 
 from cassie_control.estimation import EstimatorObserver
+from cassie_control.realism import Realism
 from cassie_control.sim import simulate
 from gait_eval import settings_text
 
@@ -31,7 +33,8 @@ AFTER = 0.06  # s after touchdown over which the peak is taken
 TOE_NO_LOAD = 5500 / 50 * 2 * np.pi / 60  # rad/s, joint side: the toe rotor's no-load speed / gear
 
 
-def measure(speed: float, duration: float, text: str, estimate: bool = False, seed: int = 0) -> dict:
+def measure(speed: float, duration: float, text: str, estimate: bool = False, seed: int = 0,
+            latency_ticks: int | None = None) -> dict:
     rows = []
     dof: dict[str, int] = {}
 
@@ -45,7 +48,9 @@ def measure(speed: float, duration: float, text: str, estimate: bool = False, se
                      o["left_toe"]["values"][1][0], o["right_toe"]["values"][1][0]))
 
     observer = EstimatorObserver(noise=True, seed=seed) if estimate else None
-    res = json.loads(simulate(duration=duration, speed=speed, settings=text, on_tick=on_tick, observer=observer).json())
+    realism = Realism.hardware() if latency_ticks is None else dataclasses.replace(Realism.hardware(), latency_ticks=latency_ticks)
+    res = json.loads(simulate(duration=duration, speed=speed, settings=text, on_tick=on_tick, observer=observer,
+                              realism=realism).json())
     a = np.array(rows)
     t, mode = a[:, 0], a[:, 1].astype(int)
     ticks = int(round(AFTER / np.median(np.diff(t))))
@@ -77,14 +82,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--estimate", action="store_true",
                     help="the controller runs on the InEKF's estimate (simulated sensors with noise), as on the robot")
     ap.add_argument("--seed", type=int, default=0, help="the sensor noise's seed with --estimate")
+    ap.add_argument("--latency-ticks", type=int, default=None,
+                    help="actuation delay in 1 ms ticks (default: Realism.hardware()'s 3, Agility's simulator)")
     ap.add_argument("--variant", action="append", default=[], metavar="K=V;K=V",
                     help="a variant: ';'-separated overrides (repeatable; default: the shipped settings only)")
     args = ap.parse_args(argv)
     variants = [""] + args.variant
     for v in variants:
         items = args.set + [x for x in v.split(";") if x]
-        out = measure(args.speed, args.duration, settings_text(None, items), args.estimate, args.seed)
-        print(json.dumps({"speed": args.speed, "state": "estimate" if args.estimate else "true", "variant": v or "shipped", **out}))
+        out = measure(args.speed, args.duration, settings_text(None, items), args.estimate, args.seed, args.latency_ticks)
+        print(json.dumps({"speed": args.speed, "state": "estimate" if args.estimate else "true",
+                          "latency_ticks": args.latency_ticks if args.latency_ticks is not None else Realism.hardware().latency_ticks,
+                          "variant": v or "shipped", **out}))
     return 0
 
 
