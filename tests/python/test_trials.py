@@ -214,3 +214,22 @@ def test_define_a_condition_of_its_own():
                            "--define", "bad:off;gait.stance_duration=-1", "--n", "1", "--speeds", "1"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "condition 'bad'" in proc.stderr and "stance_duration" in proc.stderr
+
+
+def test_a_cell_that_repeats_one_run_says_so():
+    """A deterministic cell (the payload on the true state) gives every seed the same run: the
+    table says "one distinct run" instead of implying 16 independent trials; a cell whose trials
+    differ does not."""
+    def row(seed, fell, ttf, speed, cond="off", src="payload=5"):
+        return {"speed": 2.0, "sources": src, "realism": "hardware", "state": "true", "kd_scale": 1.0, "condition": cond,
+                "seed": seed, "fell": fell, "time_to_fall": ttf, "mean_speed": speed, "limit_run_max": 150}
+    same = [row(k, True, 7.055, 1.5986) for k in range(16)]
+    varied = [row(k, k % 4 == 0, 7.0 + k if k % 4 == 0 else None, 1.6 + 0.01 * k, src="mass=0.2") for k in range(16)]
+    summary = TR.summarise(same + varied, ["off"])
+    by_src = {s["sources"]: s for s in summary}
+    assert by_src["payload=5"]["distinct"] == 1 and by_src["mass=0.2"]["distinct"] == 16
+    text = TR.table(summary)
+    payload_line = next(line for line in text.splitlines() if "payload" in line)
+    mass_line = next(line for line in text.splitlines() if "mass" in line)
+    assert "16 / 16 (one distinct run)" in payload_line
+    assert "4 / 16 |" in mass_line and "distinct" not in mass_line

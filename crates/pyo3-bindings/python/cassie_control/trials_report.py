@@ -81,6 +81,7 @@ def summarise(rows: list[dict], order: list[str], refs: tuple[str, ...] = REFS) 
         for k in ("du_impact_max", "du_all_max", "limit_run_max"):
             s[k] = _max(rs, k)
         s["limit_run_over"] = sum(1 for r in rs if (r.get("limit_run_max") or 0) > LIMIT_RUN_BOUND)
+        s["distinct"] = distinct_runs(rs)
         for ref in refs:
             other = by.get((v, src, realism, state, kd, ref))
             if ref == cond or other is None:
@@ -95,6 +96,21 @@ def summarise(rows: list[dict], order: list[str], refs: tuple[str, ...] = REFS) 
                               "dun_lower": lo2, "dun_higher": hi2, "dun_pairs": n2, "dun_p": sign_test(lo2, hi2)}
         out.append(s)
     return out
+
+
+def distinct_runs(rows: list[dict]) -> int:
+    """How many of a cell's trials differ in outcome (fall, time to fall, mean speed, longest run
+    at a torque limit). A cell whose sources draw nothing on the true state (``payload``,
+    ``contact``, ``none``) repeats one deterministic run under every seed: 1."""
+    def outcome(r):
+        return (bool(r["fell"]), r.get("time_to_fall"), round(float(r.get("mean_speed") or 0.0), 9), r.get("limit_run_max"))
+    return len({outcome(r) for r in rows})
+
+
+def _falls(s: dict) -> str:
+    """"falls / N", and "(one distinct run)" when every trial of the cell came out the same."""
+    text = f"{s['falls']} / {s['n']}"
+    return text + " (one distinct run)" if s["n"] > 1 and s.get("distinct") == 1 else text
 
 
 def _f(x, fmt="{:.2f}", none="–"):
@@ -123,7 +139,7 @@ def table(summary: list[dict]) -> str:
         cmp_ = "–" if vs is None else f"{vs['only_this']} / {vs['only_ref']}, p = {vs['p']:.3g}"
         if vs and vs["p"] < 0.05:
             cmp_ = f"**{cmp_}**"
-        lines.append(f"| {s['speed']:.1f} | {_where(s)} | {s['condition']} | {s['falls']} / {s['n']} | "
+        lines.append(f"| {s['speed']:.1f} | {_where(s)} | {s['condition']} | {_falls(s)} | "
                      f"{_f(s['time_to_fall'], '{:.1f}')} | {_f(s['mean_speed'])} | {_f(s['peak_foot_pred'], '{:.1f}')}, {_f(s['peak_pelvis_pred'], '{:.1f}')} | "
                      f"{_f(s['peak_foot_act'], '{:.1f}')}, {_f(s['peak_pelvis_act'], '{:.1f}')} | "
                      f"{_f(s['td_mean'] and s['td_mean'] * 1e3, '{:+.0f}')}, {_f(s['td_sd'] and s['td_sd'] * 1e3, '{:.0f}')} | {cmp_} |")
