@@ -193,6 +193,12 @@ fn a_panic_on_the_status_thread_ends_the_loop_the_same_way() {
     let mut s = Scripted { link, sim, out, seq: 0, polls: 0, sent: Vec::new(), on_poll: |_| {} };
     let stats = run(&mut robot, &mut s, &settings(), &AtomicBool::new(false));
     assert_eq!((stats.ended_by, exit_code(&stats)), ("panic", 3));
+    // The panic hook flags the panic before the thread has unwound: give it time to finish (on
+    // a loaded machine the loop can end first; CI once saw it still running here).
+    let t0 = std::time::Instant::now();
+    while !thread.is_finished() && t0.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
     assert!(thread.is_finished(), "the status thread is the one that panicked");
     assert_damping_then_zero(&s.sent);
     // The operators' last status (the slot survives a poisoned lock) says damping, shutdown.
