@@ -21,12 +21,10 @@ import json
 import tomllib
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
-from cassie_control import metrics, model_path, sim
+from cassie_control import metrics, sim, sources
 from cassie_control.realism import MotorModel
-from cassie_control.sources import apply_payload
 from gait_eval import MODELS, settings_text
 
 LIMIT_RUN = 50  # ticks (issue 11)
@@ -35,9 +33,9 @@ LIMIT_RUN = 50  # ticks (issue 11)
 def measure(model: str, speed: float, payload: float, text: str, duration: float, after: float) -> dict:
     path, jm = MODELS[model]
     joint_map = tomllib.loads(Path(jm).read_text()) if jm else None
-    m = mujoco.MjModel.from_xml_path(str(path or model_path("mjcf")))
-    if payload:
-        apply_payload(m, payload)
+    # The trial harness's own model path: the payload edit, then mj_setConst (without it the
+    # contact solver's per-body scaling stays that of the unloaded model).
+    m = sources.build([("payload", payload)] if payload else [], 0, duration, path=path, joint_map=joint_map).model
     st: dict = {}
     rows = []
 
