@@ -26,6 +26,18 @@ def test_parse_label_roundtrip_and_errors():
         S.parse("mass=0.1+mass=0.2")
 
 
+def test_delay_counts_whole_control_ticks_on_top_of_the_realism():
+    from cassie_control.realism import Realism
+    assert S.parse("delay=0.002+timing=0.03") == [("delay", 0.002), ("timing", 0.03)]
+    assert S.label(S.parse("delay=0.002")) == "delay=0.002"
+    with pytest.raises(ValueError, match="whole number of 1 ms control ticks"):
+        S.parse("delay=0.0015")
+    hw = Realism.hardware()
+    assert S.with_delay(hw, 0.002).latency_ticks == hw.latency_ticks + 2
+    assert S.with_delay(Realism.ideal(), 0.001).latency_ticks == 1
+    assert S.build(S.parse("delay=0.002"), 0, 1.0).draws == {"extra_delay_s": 0.002}
+
+
 def test_payload_adds_mass_to_the_pelvis_only():
     m0 = _nominal()
     b = S.build(S.parse("payload=5"), seed=0, duration=1.0)

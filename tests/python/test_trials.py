@@ -192,6 +192,16 @@ def test_contact_source_overrides_the_realism_contact():
     assert realism.Realism.hardware().contact_timeconst not in (0.002, 0.02)
 
 
+def test_delay_source_reaches_the_simulation():
+    """The delay source lengthens the run's actuation delay: the torques of the same trial change
+    (a run with the realism's own delay and one with 2 ms more differ), and the draw is recorded."""
+    spec = lambda src: trials.make_spec(0.0, "off", src, 0, 2.0, "true", realism="hardware")  # noqa: E731
+    plain, delayed = trials.run_trial(spec("none")), trials.run_trial(spec("delay=0.002"))
+    assert delayed["extra_delay_s"] == 0.002
+    keys = ("du_all_p99", "du_all_max", "mean_speed", "limit_fraction")
+    assert any(plain[k] != delayed[k] for k in keys), {k: (plain[k], delayed[k]) for k in keys}
+
+
 def test_define_a_condition_of_its_own():
     name, items = trials.define_condition("slow:off;gait.stance_duration=0.3;objectives.left_toe.projected=false")
     assert name == "slow" and items[:len(trials.CONDITIONS["off"])] == trials.CONDITIONS["off"]

@@ -27,6 +27,10 @@ Sources (``SOURCES``; magnitude units in brackets):
   on the floor where the ``stand`` keyframe puts them: hip pitch, knee, tarsus and toe of both
   legs are re-solved (Gauss–Newton) for the feet's pose and the rods' lengths; the keyframe is
   edited in the compiled model.
+- ``delay`` [s]: actuation delay added to the run's ``realism.Realism`` (Agility's 3 ms in
+  ``hardware``), in whole 1 ms control ticks. Deterministic. Not a model edit: the trial harness
+  applies it with ``with_delay``. At 2.5 m/s the gait falls at +2 ms (docs/experiments.md,
+  "Actuation delay").
 - ``model`` [fraction]: the earlier campaigns' composite, kept as shorthand: ``mass`` and
   ``stiffness`` at the same magnitude.
 
@@ -49,7 +53,10 @@ from . import terrain as T
 SOURCES: dict[str, tuple[int, str]] = {
     "none": (0, ""), "terrain": (1, "m"), "timing": (2, "s"), "push": (3, "N"), "model": (4, "×"),
     "payload": (5, "kg"), "mass": (6, "×"), "stiffness": (7, "×"), "contact": (8, "s"), "height": (9, "m"),
+    "delay": (10, "s"),
 }
+#: The control period the ``delay`` source counts in (s).
+TICK = 1e-3
 #: Spring joints (the controller's names) whose stiffness ``stiffness`` scales.
 SPRINGS = [f"{j}_{s}" for s in ("left", "right") for j in ("knee_joint", "ankle_spring_joint")]
 
@@ -70,6 +77,8 @@ def parse(text: str) -> list[tuple[str, float]]:
             raise ValueError(f"source {name!r}: magnitude {mag!r} is not a number") from None
         if name != "none" and not (value > 0 and np.isfinite(value)):
             raise ValueError(f"source {name!r}: magnitude must be > 0, got {mag!r}")
+        if name == "delay":
+            delay_ticks(value)
         out.append((name, value))
     return normalise(out)
 
@@ -102,7 +111,22 @@ def describe(name: str, mag: float) -> str:
         "stiffness": lambda: f"springs ×(1 ± {mag:g})",
         "contact": lambda: f"contact τ {mag * 1000:g} ms",
         "height": lambda: f"start height ±{mag * 100:g} cm",
+        "delay": lambda: f"delay +{mag * 1000:g} ms",
     }[name]()
+
+
+def delay_ticks(seconds: float) -> int:
+    """The ``delay`` source's magnitude in control ticks; a clear error unless it is a whole,
+    positive number of ``TICK``."""
+    ticks = int(round(seconds / TICK))
+    if ticks < 1 or abs(ticks * TICK - seconds) > 1e-9:
+        raise ValueError(f"source 'delay': magnitude must be a whole number of {TICK * 1e3:g} ms control ticks, got {seconds!r} s")
+    return ticks
+
+
+def with_delay(realism, seconds: float):
+    """``realism`` (a ``realism.Realism``) with ``seconds`` more actuation delay (``delay`` source)."""
+    return dataclasses.replace(realism, latency_ticks=realism.latency_ticks + delay_ticks(seconds)).validate()
 
 
 def describe_all(sources: Sequence[Sequence]) -> str:
@@ -282,6 +306,8 @@ def build(sources: Sequence[Sequence], seed: int, duration: float, path=None, jo
             hooks.append(T.Pushes(m, gen, mag))
         elif name == "timing":
             offset = T.ClockJitter(gen, mag, duration)
+        elif name == "delay":
+            draws["extra_delay_s"] = mag  # applied to the run's Realism by the caller (with_delay)
     mujoco.mj_setConst(m, mujoco.MjData(m))  # subtree masses etc. after the mass edits
     perturb = None if not hooks else hooks[0] if len(hooks) == 1 else T.Chain(*hooks)
     return Built(m, perturb, offset, draws)

@@ -18,7 +18,7 @@ Cells (campaign mode):
 - ``--terrain-sweep``, ``--push``, ``--model-error`` at ``--sweep-speed`` with
   ``--sweep-conditions`` (0 or empty: none).
 
-Sources (``sources.SOURCES``): ``terrain`` (m), ``timing`` (s), ``push`` (N), ``payload`` (kg),
+Sources (``sources.SOURCES``): ``terrain`` (m), ``timing`` (s), ``push`` (N), ``delay`` (s), ``payload`` (kg),
 ``mass`` (fraction: every link's mass and inertia), ``stiffness`` (fraction: every spring),
 ``contact`` (s: the foot/floor contact time constant), ``height`` (m: start pelvis height, feet kept
 on the floor), ``model`` (= ``mass`` + ``stiffness``), ``none``.
@@ -237,6 +237,9 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
     realism = parse_realism(spec.get("realism", ""))
     if "contact" in dict(srcs) and realism is not None:
         realism = dataclasses.replace(realism, contact_timeconst=dict(srcs)["contact"]).validate(m.opt.timestep)
+    if "delay" in dict(srcs):
+        from .realism import Realism
+        realism = S.with_delay(realism or Realism.hardware(), dict(srcs)["delay"])
     text = settings_for(spec["condition"], kd_scale=float(spec.get("kd_scale", 1.0)))
     window = float(tomllib.loads(text).get("gait", {}).get("blend", {}).get("window", 0.05))
     observer = None
