@@ -205,8 +205,10 @@ fn bad_commands_are_refused_and_the_gait_goes_on() {
 /// grows at gain × error and stops at `speed_integral_limit`.
 #[test]
 fn the_speed_integral_is_bounded_while_ramping_and_saturates_at_its_limit() {
-    let kept: Vec<&str> = DEFAULT_SETTINGS.lines().filter(|l| !l.starts_with("speed_integral_gain") && !l.starts_with("speed_integral_limit")).collect();
-    let text = kept.join("\n").replacen("[controller]\n", "[controller]\nspeed_integral_gain = [2.0, 0.0]\nspeed_integral_limit = 0.25\n", 1);
+    let kept: Vec<&str> =
+        DEFAULT_SETTINGS.lines().filter(|l| !l.starts_with("speed_integral_gain") && !l.starts_with("speed_integral_limit")).collect();
+    let text =
+        kept.join("\n").replacen("[controller]\n", "[controller]\nspeed_integral_gain = [2.0, 0.0]\nspeed_integral_limit = 0.25\n", 1);
     assert!(text.contains("speed_integral_limit = 0.25"), "the shipped file has no [controller] table");
     let settings = ControllerSettings::from_toml_str(&text).expect("settings");
     let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
