@@ -88,7 +88,6 @@ def edit_rows(text: str, edits: list[str]) -> str:
     return "[[gait_schedule]]".join([head, *rows])  # each row part starts with its newline
 
 
-
 def evaluate(job: dict) -> dict:
     model, jm = MODELS[job["model"]]
     joint_map = tomllib.loads(Path(jm).read_text()) if jm else None

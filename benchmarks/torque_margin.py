@@ -4,7 +4,7 @@ One run from standing per (model, speed, payload) in the hardware-like simulatio
 Per run: the applied torque of each motor against the limit in force (the torque–speed curve at
 the joint's speed, `realism.MotorModel`), after `--after` s: the stance knees' |u| median, p95
 and max (N·m), and per motor the longest run of ticks at its limit (`metrics.at_limit`) and the
-number of runs longer than 50 ticks (issue 11's bound). One JSON line per run.
+number of runs longer than issue 11's bound (`trials_report.LIMIT_RUN_BOUND`, 50 ticks). One JSON line per run.
 
     .venv/bin/python benchmarks/torque_margin.py --speeds 0,2 --payloads 0,5
     .venv/bin/python benchmarks/torque_margin.py --speeds 2 --payloads 5 --set "gait_schedule[*].rest_length=+0.02"
@@ -25,9 +25,8 @@ import numpy as np
 
 from cassie_control import metrics, sim, sources
 from cassie_control.realism import MotorModel
+from cassie_control.trials_report import LIMIT_RUN_BOUND
 from gait_eval import MODELS, settings_text
-
-LIMIT_RUN = 50  # ticks (issue 11)
 
 
 def measure(model: str, speed: float, payload: float, text: str, duration: float, after: float) -> dict:
@@ -57,15 +56,8 @@ def measure(model: str, speed: float, payload: float, text: str, duration: float
     knees = [i for i, name in enumerate(st["names"]) if "knee" in name]
     runs = {}
     for i, name in enumerate(st["names"]):
-        lengths, run = [], 0
-        for f in at[:, i]:
-            if f:
-                run += 1
-            elif run:
-                lengths.append(run)
-                run = 0
-        lengths.append(run)
-        runs[name] = (max(lengths), sum(x > LIMIT_RUN for x in lengths))
+        lengths = metrics.run_lengths(at[:, i])
+        runs[name] = (max(lengths, default=0), sum(x > LIMIT_RUN_BOUND for x in lengths))
     worst = max(runs, key=lambda k: runs[k][0])
     ku = np.abs(u[:, knees])
     return {"model": model, "speed": speed, "payload_kg": payload, "fell": res["fell"], "time_to_fall": res["time_to_fall"],

@@ -13,7 +13,7 @@ pub struct ToeSettings {
     /// toe's damping acts on the sole's pitch rate in world. Off (the authors' code): the desired
     /// velocity is 0 and the damping resists the toe following a sole that the swinging leg tilts.
     /// Default false: at 3.0 m/s (with a higher toe Kd and weight) it lowers the toe-rate spike
-    /// after touchdown, but 2.5 m/s then falls in 60 s runs (docs/experiments.md, "Known gaps").
+    /// after touchdown, but 2.5–2.75 m/s then fall in 60 s runs (docs/experiments.md, "Known gaps").
     pub track_rate: bool,
 }
 

@@ -99,13 +99,21 @@ def _stats(x: np.ndarray) -> tuple[float | None, float | None]:
     return float(np.percentile(x, 99)), float(np.max(x))
 
 
+def run_lengths(flags: np.ndarray) -> list[int]:
+    """Lengths of the runs of consecutive true values in a 1-D boolean array, in order."""
+    lengths, run = [], 0
+    for f in np.asarray(flags, bool):
+        if f:
+            run += 1
+        elif run:
+            lengths.append(run)
+            run = 0
+    return lengths + [run] if run else lengths
+
+
 def longest_run(flags: np.ndarray) -> int:
     """Longest run of consecutive true values in a 1-D boolean array."""
-    best = run = 0
-    for f in np.asarray(flags, bool):
-        run = run + 1 if f else 0
-        best = max(best, run)
-    return best
+    return max(run_lengths(flags), default=0)
 
 
 def at_limit(u: np.ndarray, limits, rel_tol: float = REL_TOL) -> np.ndarray:
