@@ -14,7 +14,8 @@ mod running;
 mod settings;
 mod standing;
 
-use dynamics::{Cassie, Data, forward_kinematics_vel, point_position};
+use dynamics::cassie::{NQ, NV};
+use dynamics::{Cassie, Data, forward_kinematics_vel, integrate, point_position};
 use fsm::{
     Activity, Command, CommandFilter, Fsm, GaitInput, GaitPoint, GaitRequest, GaitSchedule, HeadingReference, Mode, SequenceOutput,
     Sequencer, Side,
@@ -107,6 +108,9 @@ pub struct Controller {
     stand_yaw: f64,
     /// Running with `references.heading.hold`: the held heading (rad, world; NaN: none yet).
     heading_yaw: f64,
+    /// The previous tick's QP gave usable accelerations (`osc.solution().vdot`), for the
+    /// delay compensation's prediction.
+    vdot_usable: bool,
     record: TickRecord,
 }
 
@@ -227,6 +231,7 @@ impl Controller {
             stand_from: Vector3::repeat(f64::NAN),
             stand_yaw: f64::NAN,
             heading_yaw: f64::NAN,
+            vdot_usable: false,
             record: TickRecord::default(),
         })
     }
@@ -308,7 +313,13 @@ impl Controller {
     /// yaw frame, m/s; yaw rate, rad/s). `contacts`, if given, are the sensed foot contacts
     /// [left, right] (used by the `detected` projection window). Returns joint-side motor torques
     /// (N·m, motor order: left roll, yaw, pitch, knee, toe, then right), always within the limits.
+    /// With `controller.delay_compensation` τ > 0 the plan and the QP use the state predicted τ
+    /// ahead ([`Controller::predict`]); the record keeps the state as given.
     pub fn step(&mut self, t: f64, q: &[f64], v: &[f64], command: Command, contacts: Option<[bool; 2]>) -> ([f64; 10], StepInfo) {
+        let (q_given, v_given) = (q, v);
+        let (mut q_ahead, mut v_ahead) = ([0.0; NQ], [0.0; NV]);
+        let tau = self.settings.controller.delay_compensation;
+        let (q, v) = if tau > 0.0 && self.predict(q, v, tau, &mut q_ahead, &mut v_ahead) { (&q_ahead[..], &v_ahead[..]) } else { (q, v) };
         let t0 = *self.t_start.get_or_insert(t);
         let dt = if self.record.t > 0.0 || t > t0 { (t - self.t_last).clamp(0.0, 0.01) } else { self.settings.controller.dt };
         let backwards = t.is_nan() || t < self.t_last;
@@ -333,6 +344,7 @@ impl Controller {
         let out = self.osc.update(&self.cassie, &mut self.data, &input);
         let solve_time = started.elapsed().as_secs_f64();
         let status = if plan.is_some() { out.status } else { QpStatus::NanInput };
+        self.vdot_usable = plan.is_some() && out.command == osc::Command::Qp;
         let mut u = [0.0; 10];
         u.copy_from_slice(out.u.as_slice());
         let qp_path = self.osc.solve_path(stance);
@@ -346,10 +358,29 @@ impl Controller {
             qp_path,
             command_rejection: self.command_rejection,
         };
-        self.record.fill(t, q, v, &self.filter.output(), &info, impact_foot, &u, solve_time, &self.osc, &self.references);
+        self.record.fill(t, q_given, v_given, &self.filter.output(), &info, impact_foot, &u, solve_time, &self.osc, &self.references);
         self.record.ramp = self.sequence.ramp;
         self.record.speed_correction = [self.speed_correction.x, self.speed_correction.y];
         (u, info)
+    }
+
+    /// The state `tau` s ahead of (q, v) at the previous tick's QP accelerations v̇ (zero if that
+    /// tick had no usable QP): q ⊕ (v + ½ v̇ τ) τ (base orientation on the right, body frame, as
+    /// [`dynamics::integrate`]) into `q_out`, v + v̇ τ into `v_out`. False, with the outputs
+    /// unspecified, if the state has the wrong length, is not finite or has a zero quaternion.
+    pub fn predict(&self, q: &[f64], v: &[f64], tau: f64, q_out: &mut [f64; NQ], v_out: &mut [f64; NV]) -> bool {
+        if v.len() != NV || !v.iter().all(|x| x.is_finite()) || !tau.is_finite() {
+            return false;
+        }
+        let vdot = &self.osc.solution().vdot;
+        let use_vdot = self.vdot_usable && vdot.iter().all(|x| x.is_finite());
+        let mut v_mid = [0.0; NV];
+        for k in 0..NV {
+            let a = if use_vdot { vdot[k] } else { 0.0 };
+            v_mid[k] = v[k] + 0.5 * a * tau;
+            v_out[k] = v[k] + a * tau;
+        }
+        integrate(&self.cassie.model, q, &v_mid, tau, q_out).is_ok() && q_out.iter().all(|x| x.is_finite())
     }
 
     /// The plan of this tick (activity, gait clock, references); `None` if the state is
@@ -422,6 +453,7 @@ impl Controller {
         self.stand_from = Vector3::repeat(f64::NAN);
         self.stand_yaw = f64::NAN;
         self.heading_yaw = f64::NAN;
+        self.vdot_usable = false;
         self.record = TickRecord::default();
         Ok(())
     }

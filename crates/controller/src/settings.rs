@@ -62,6 +62,11 @@ pub struct CompositionSettings {
     /// (no bound) or 0.25 the toe spun up to 12.8 rad/s at push-off after the 1 m/s ramp in MuJoCo,
     /// with 0.1 it stays at 6.7 (docs/experiments.md, "Speed integral during ramps").
     pub speed_integral_ramp_fraction: f64,
+    /// Actuation-delay compensation τ (s): each tick's torque acts about τ after the state it is
+    /// computed from (Agility's simulator delays it 3 ms), so the controller runs on the state
+    /// predicted τ ahead, q ⊕ (v + ½ v̇ τ) τ and v + v̇ τ, with v̇ the previous tick's QP
+    /// accelerations (zero after a tick without a usable QP). 0 = off. Default 0.
+    pub delay_compensation: f64,
 }
 
 impl Default for CompositionSettings {
@@ -76,6 +81,7 @@ impl Default for CompositionSettings {
             speed_integral_gain: [0.0, 0.0],
             speed_integral_limit: 1.0,
             speed_integral_ramp_fraction: 0.1,
+            delay_compensation: 0.0,
         }
     }
 }
@@ -179,6 +185,12 @@ impl ControllerSettings {
             && c.speed_integral_ramp_fraction >= 0.0)
         {
             return Err(ControllerError::Setting("controller.speed_integral_* must be finite and >= 0".into()));
+        }
+        if !(finite(c.delay_compensation) && (0.0..=0.02).contains(&c.delay_compensation)) {
+            return Err(ControllerError::Setting(format!(
+                "controller.delay_compensation must be in [0, 0.02] s, got {}",
+                c.delay_compensation
+            )));
         }
         if !finite(c.pelvis_lateral_offset) {
             return Err(ControllerError::Setting("controller.pelvis_lateral_offset must be finite".into()));

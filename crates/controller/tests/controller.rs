@@ -152,7 +152,15 @@ fn nan_state_falls_back_and_recovers() {
 
 #[test]
 fn a_tick_allocates_only_inside_clarabel() {
-    let mut c = Controller::shipped().expect("controller");
+    ticks_allocate_only_inside_clarabel(Controller::shipped().expect("controller"));
+    // The same with the actuation-delay compensation on (its prediction is on the stack).
+    let text = DEFAULT_SETTINGS.replacen("[controller]\n", "[controller]\ndelay_compensation = 0.003\n", 1);
+    let settings = ControllerSettings::from_toml_str(&text).expect("settings");
+    assert_eq!(settings.controller.delay_compensation, 0.003);
+    ticks_allocate_only_inside_clarabel(Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller"));
+}
+
+fn ticks_allocate_only_inside_clarabel(mut c: Controller) {
     let (q, v) = stand();
     c.request(fsm::GaitRequest::Run);
     // Warm up through every mode: each mode's solver allocates on its first solve.
