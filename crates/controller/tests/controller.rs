@@ -8,6 +8,11 @@ use osc::QpStatus;
 #[global_allocator]
 static GLOBAL: alloc_counter::CountingAllocator = alloc_counter::CountingAllocator;
 
+/// The settings text without its lines that set `key`.
+fn without_line(text: &str, key: &str) -> String {
+    text.lines().filter(|l| !l.starts_with(key)).collect::<Vec<_>>().join("\n") + "\n"
+}
+
 fn stand() -> (Vec<f64>, Vec<f64>) {
     let cassie = dynamics::Cassie::shipped().expect("model");
     (cassie.keyframe("stand").expect("stand").to_vec(), vec![0.0; 22])
@@ -154,7 +159,8 @@ fn nan_state_falls_back_and_recovers() {
 fn a_tick_allocates_only_inside_clarabel() {
     ticks_allocate_only_inside_clarabel(Controller::shipped().expect("controller"));
     // The same with the actuation-delay compensation on (its prediction is on the stack).
-    let text = DEFAULT_SETTINGS.replacen("[controller]\n", "[controller]\ndelay_compensation = 0.003\n", 1);
+    let text =
+        without_line(DEFAULT_SETTINGS, "delay_compensation").replacen("[controller]\n", "[controller]\ndelay_compensation = 0.003\n", 1);
     let settings = ControllerSettings::from_toml_str(&text).expect("settings");
     assert_eq!(settings.controller.delay_compensation, 0.003);
     ticks_allocate_only_inside_clarabel(Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller"));

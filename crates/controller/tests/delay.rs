@@ -8,10 +8,19 @@ use fsm::Command;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 fn with_compensation(tau: &str) -> Result<Controller, controller::ControllerError> {
-    let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\ndelay_compensation = {tau}\n"), 1);
+    let text = without_line(DEFAULT_SETTINGS, "delay_compensation").replacen(
+        "[controller]\n",
+        &format!("[controller]\ndelay_compensation = {tau}\n"),
+        1,
+    );
     assert!(text.contains("delay_compensation"), "the shipped file has no [controller] table");
     let settings = ControllerSettings::from_toml_str(&text)?;
     Controller::new(dynamics::Cassie::shipped().expect("model"), settings)
+}
+
+/// The settings text without its lines that set `key`.
+fn without_line(text: &str, key: &str) -> String {
+    text.lines().filter(|l| !l.starts_with(key)).collect::<Vec<_>>().join("\n") + "\n"
 }
 
 fn stand() -> (Vec<f64>, Vec<f64>) {
