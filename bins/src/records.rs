@@ -26,8 +26,10 @@ pub struct RobotTick {
     pub torque: [f64; 10],
     /// Motor velocities measured (rad/s, motor order).
     pub motor_velocity: [f64; 10],
-    /// Estimated contacts [left, right].
+    /// Estimated contacts [left, right] (the filter's).
     pub contacts: [bool; 2],
+    /// Sensed touchdowns [left, right] (the estimator's touchdown detector: the gait clock's).
+    pub touchdown: [bool; 2],
     /// Estimated pelvis position (m, world).
     pub pelvis: [f64; 3],
     /// Command (vx, vy, yaw rate).
@@ -47,6 +49,7 @@ impl RobotTick {
         torque: [0.0; 10],
         motor_velocity: [0.0; 10],
         contacts: [false; 2],
+        touchdown: [false; 2],
         pelvis: [0.0; 3],
         command: [0.0; 3],
     };
@@ -59,7 +62,7 @@ impl LogRecord for RobotTick {
         r#"{"type":"object","properties":{"t":{"type":"number"},"latency_us":{"type":"number"},"mode":{"type":"integer"},
 "reason":{"type":"string"},"seq":{"type":"string"},"estimator":{"type":"string"},"good":{"type":"boolean"},
 "torque":{"type":"array","items":{"type":"number"}},"motor_velocity":{"type":"array","items":{"type":"number"}},
-"contacts":{"type":"array","items":{"type":"number"}},"pelvis":{"type":"array","items":{"type":"number"}},
+"contacts":{"type":"array","items":{"type":"number"}},"touchdown":{"type":"array","items":{"type":"number"}},"pelvis":{"type":"array","items":{"type":"number"}},
 "command":{"type":"array","items":{"type":"number"}}}}"#
     }
     fn write_json(&self, out: &mut Vec<u8>) {
@@ -74,6 +77,7 @@ impl LogRecord for RobotTick {
             .f64s("torque", &self.torque)
             .f64s("motor_velocity", &self.motor_velocity)
             .f64s("contacts", &[f64::from(u8::from(self.contacts[0])), f64::from(u8::from(self.contacts[1]))])
+            .f64s("touchdown", &[f64::from(u8::from(self.touchdown[0])), f64::from(u8::from(self.touchdown[1]))])
             .f64s("pelvis", &self.pelvis)
             .f64s("command", &self.command)
             .end();

@@ -395,7 +395,8 @@ impl Robot {
         {
             {
                 let cmd = fsm::Command { vx: self.command[0], vy: self.command[1], yaw_rate: self.command[2] };
-                let (mut tau, info) = self.controller.step(self.t, &e.q, &e.v, cmd, Some(e.contacts));
+                // The gait clock gets the touchdown detector's contacts (early), not the filter's.
+                let (mut tau, info) = self.controller.step(self.t, &e.q, &e.v, cmd, Some(e.touchdown));
                 self.note_command_rejection(info.command_rejection);
                 self.counters.clamped += u64::from(clamp_torques(&mut tau));
                 self.counters.controller_ticks += 1;
@@ -438,6 +439,7 @@ impl Robot {
             torque: tau,
             motor_velocity: self.motor_velocity,
             contacts: self.est.map_or([false; 2], |e| e.contacts),
+            touchdown: self.est.map_or([false; 2], |e| e.touchdown),
             pelvis: self.est.map_or([0.0; 3], |e| [e.q[0], e.q[1], e.q[2]]),
             command: self.command,
         };

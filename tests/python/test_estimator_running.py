@@ -93,3 +93,48 @@ def test_cli_estimator_flag_prints_the_summary():
     # the bound is twice the running one.
     assert s["samples"] == 2000 and s["vel_rms"] < 2 * MAX_VEL_RMS
     assert json.loads(p.stdout.strip().splitlines()[-1])["fell"] is False
+
+
+class _ContactsAlwaysOn:
+    """Passes the true state through and reports both feet in contact on every tick."""
+
+    def start(self, m, d):
+        pass
+
+    def observe(self, m, d, t, q, v):
+        return q, v
+
+    def sensed_contacts(self):
+        return True, True
+
+
+def _flight_ticks(modes):
+    """Lengths (ticks) of the flight modes (1, 3) of a mode sequence, the first and last cut off."""
+    runs, n = [], 0
+    for a, b in zip(modes, modes[1:]):
+        n = n + 1 if a in (1, 3) else 0
+        if a in (1, 3) and b != a:
+            runs.append(n)
+    return runs[1:]
+
+
+def test_sensed_contacts_of_the_observer_reach_the_controller():
+    # A contact reported in flight ends the flight after min_flight (config: 20 ms): with both feet
+    # always reported down every flight lasts 20 ticks; with MuJoCo's contacts, once the start's
+    # ramp is over, until the foot lands (the schedule's flight is 0.10 s at 1 m/s).
+    def flights(observer):
+        modes = []
+        simulate(duration=6.0, speed=1.0, observer=observer, on_tick=lambda t, c, d: modes.append(c.record()["mode"]),
+                 stop_on_fall=False)
+        return _flight_ticks(modes)[6:]  # after the start's ramped first flights
+
+    forced = flights(_ContactsAlwaysOn())
+    real = flights(None)
+    assert len(forced) > 6 and len(real) > 6, (forced, real)
+    assert max(forced) <= 21, forced
+    assert min(real) > 40, real
+    # The estimator observer hands its contacts over only with feed_contacts (as the robot binary).
+    assert EstimatorObserver(feed_contacts=False).sensed_contacts() is None
+    obs = EstimatorObserver(feed_contacts=True)
+    obs.contacts, obs.touchdown = [False, False], [True, False]
+    assert obs.sensed_contacts() == (True, False)

@@ -8,12 +8,13 @@ use serde::Deserialize;
 use crate::error::{DtFault, EkfStatus, ImuFault, PoseFault};
 use crate::legs::{LegKinematics, NQ, NUM_JOINTS, NV};
 use crate::state::{Covariance, MAX_CONTACTS};
-use crate::{ContactDetector, ContactFusion, EkfSettings, EstimatorError, Iekf, ImuState, PelvisState};
+use crate::{ContactDetector, ContactFusion, ContactSettings, EkfSettings, EstimatorError, Iekf, ImuState, PelvisState};
 
 /// Settings of [`StateEstimator`]: the filter's plus the encoder noise.
 ///
 /// TOML layout: `encoder_noise_std = 0.017` at the top, the filter's fields under `[ekf]`
-/// (and `[ekf.contact]`); every missing field takes its default.
+/// (and `[ekf.contact]`), the gait's touchdown detector under `[touchdown]`; every missing field
+/// takes its default.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EstimatorSettings {
@@ -22,11 +23,17 @@ pub struct EstimatorSettings {
     pub encoder_noise_std: f64,
     /// The filter and contact-detection settings.
     pub ekf: EkfSettings,
+    /// The touchdown detector for the gait ([`EstimatorOutput::touchdown`]): the same
+    /// spring-deflection rule as `ekf.contact`, with its own thresholds. The filter needs its
+    /// contacts certain (a false one corrupts the estimate), the gait clock needs a touchdown
+    /// early (a sensed touchdown ends the flight), so this one can sit much nearer the swing
+    /// deflections. Default: `ekf.contact`'s defaults (the authors' thresholds).
+    pub touchdown: ContactSettings,
 }
 
 impl Default for EstimatorSettings {
     fn default() -> Self {
-        Self { encoder_noise_std: 0.017, ekf: EkfSettings::default() }
+        Self { encoder_noise_std: 0.017, ekf: EkfSettings::default(), touchdown: ContactSettings::default() }
     }
 }
 
@@ -50,7 +57,23 @@ impl EstimatorSettings {
         if !(self.encoder_noise_std.is_finite() && self.encoder_noise_std >= 0.0) {
             return Err(EstimatorError::InvalidSetting { field: "encoder_noise_std", reason: "must be finite and >= 0" });
         }
-        self.ekf.validate()
+        self.ekf.validate()?;
+        self.touchdown.validate().map_err(|e| match e {
+            EstimatorError::InvalidSetting { field, reason } => {
+                EstimatorError::InvalidSetting { field: field.strip_prefix("contact.").map_or(field, touchdown_field), reason }
+            }
+            other => other,
+        })
+    }
+}
+
+/// `touchdown.<name>` for a contact-settings field name (the error names the table it came from).
+fn touchdown_field(name: &str) -> &'static str {
+    match name {
+        "knee_threshold" => "touchdown.knee_threshold",
+        "heel_threshold" => "touchdown.heel_threshold",
+        "release_margin" => "touchdown.release_margin",
+        _ => "touchdown",
     }
 }
 
@@ -132,6 +155,9 @@ pub struct EstimatorOutput {
     pub v: [f64; NV],
     /// Which feet are in the filter's state (in contact).
     pub contacts: [bool; MAX_CONTACTS],
+    /// Which feet the touchdown detector ([`EstimatorSettings::touchdown`]) senses on the
+    /// ground: the gait clock's contact signal (earlier than `contacts`, less certain).
+    pub touchdown: [bool; MAX_CONTACTS],
     /// What happened in this step.
     pub status: EstimatorStatus,
 }
@@ -175,6 +201,7 @@ pub struct StateEstimator {
     settings: EstimatorSettings,
     ekf: Iekf,
     detector: ContactDetector,
+    touchdown: ContactDetector,
     legs: LegKinematics,
     knee_spring: [usize; MAX_CONTACTS],
     heel_spring: [usize; MAX_CONTACTS],
@@ -191,6 +218,7 @@ impl StateEstimator {
         settings.validate()?;
         let ekf = Iekf::new(settings.ekf)?;
         let detector = ContactDetector::new(settings.ekf.contact)?;
+        let touchdown = ContactDetector::new(settings.touchdown)?;
         let legs = LegKinematics::new(cassie, settings.encoder_noise_std)?;
         // Spring velocity indices → indices into the 16 joints (the base has 6 dofs).
         let spring = |idx: [usize; 2]| -> Result<[usize; 2], EstimatorError> {
@@ -207,13 +235,20 @@ impl StateEstimator {
             settings,
             ekf,
             detector,
+            touchdown,
             legs,
             knee_spring,
             heel_spring,
             held: None,
             joint_position: [0.0; NUM_JOINTS],
             joint_velocity: [0.0; NUM_JOINTS],
-            output: EstimatorOutput { q: [0.0; NQ], v: [0.0; NV], contacts: [false; MAX_CONTACTS], status: EstimatorStatus::Initialized },
+            output: EstimatorOutput {
+                q: [0.0; NQ],
+                v: [0.0; NV],
+                contacts: [false; MAX_CONTACTS],
+                touchdown: [false; MAX_CONTACTS],
+                status: EstimatorStatus::Initialized,
+            },
         };
         est.refresh_output(EstimatorStatus::Initialized);
         Ok(est)
@@ -252,6 +287,9 @@ impl StateEstimator {
         // Settings were validated at construction, so this cannot fail; keep the old one if it did.
         if let Ok(d) = ContactDetector::new(self.settings.ekf.contact) {
             self.detector = d;
+        }
+        if let Ok(d) = ContactDetector::new(self.settings.touchdown) {
+            self.touchdown = d;
         }
         self.held = None;
         self.joint_position.copy_from_slice(&q[7..]);
@@ -318,6 +356,7 @@ impl StateEstimator {
         let knee = self.knee_spring.map(|j| s.joint_position[j]);
         let heel = self.heel_spring.map(|j| s.joint_position[j]);
         let flags = self.detector.update(knee, heel, expected);
+        self.touchdown.update(knee, heel, [false; MAX_CONTACTS]);
         if self.legs.update(&s.joint_position).is_err() {
             return EstimatorStatus::RejectedEncoders(0);
         }
@@ -346,6 +385,7 @@ impl StateEstimator {
         o.v[..6].copy_from_slice(&pelvis.qvel());
         o.v[6..].copy_from_slice(&self.joint_velocity);
         o.contacts = self.ekf.contact_flags();
+        o.touchdown = self.touchdown.sensed();
         o.status = status;
     }
 

@@ -200,3 +200,40 @@ fn fsm_fusion_with_and_without_expected_contacts() {
     // The FSM says the right foot is in swing: AND fusion drops it.
     assert_eq!(est.step(&sample(2.0 * DT, j), Some([true, false])).contacts, [true, false]);
 }
+
+/// The gait's touchdown detector (`[touchdown]`) runs on its own thresholds beside the filter's:
+/// a landing that loads the knee spring only part way is a touchdown before it is a contact.
+#[test]
+fn touchdown_flags_follow_their_own_thresholds() {
+    let settings = EstimatorSettings::from_toml_str(
+        "[ekf.contact]\nknee_threshold = -0.1\nheel_threshold = -0.07\n[touchdown]\nknee_threshold = -0.03\nheel_threshold = 0.0",
+    )
+    .unwrap();
+    let (q, j) = stand();
+    let mut est = StateEstimator::new(cassie(), settings).unwrap();
+    est.reset(&q, &[0.0; 22]);
+    let cassie = cassie();
+    let springs = |t: f64, knee: [f64; 2], heel: [f64; 2]| {
+        let mut s = sample(t, j);
+        for f in 0..2 {
+            s.joint_position[cassie.knee_spring_v[f] - 6] = knee[f];
+            s.joint_position[cassie.heel_spring_v[f] - 6] = heel[f];
+        }
+        s
+    };
+    est.step(&springs(0.0, [0.0, 0.0], [0.0, 0.0]), None);
+    // Landing: the left knee spring at -0.04, its heel at -0.005, the right foot in the air.
+    let o = est.step(&springs(DT, [-0.04, -0.01], [-0.005, -0.005]), None);
+    assert_eq!((o.touchdown, o.contacts), ([true, false], [false, false]));
+    // Deep stance: both detectors agree.
+    let o = est.step(&springs(2.0 * DT, [-0.12, -0.01], [-0.09, -0.005]), None);
+    assert_eq!((o.touchdown, o.contacts), ([true, false], [true, false]));
+    // Unloaded: neither.
+    let o = est.step(&springs(3.0 * DT, [0.0, 0.0], [0.0, 0.0]), None);
+    assert_eq!((o.touchdown, o.contacts), ([false, false], [false, false]));
+    // A bad touchdown setting is named with its table.
+    let err = EstimatorSettings::from_toml_str("[touchdown]\nknee_threshold = nan").unwrap_err().to_string();
+    assert!(err.contains("touchdown.knee_threshold"), "{err}");
+    let err = EstimatorSettings::from_toml_str("[touchdown]\nrelease_margin = -1.0").unwrap_err().to_string();
+    assert!(err.contains("touchdown.release_margin"), "{err}");
+}

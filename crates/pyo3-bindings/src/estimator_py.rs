@@ -10,7 +10,7 @@ use pyo3::types::PyDict;
 use crate::errors::{ModelError, SettingsError, ShapeError, vec_of};
 
 /// The state estimator: `reset(q, v)`, `step(t, gyro, accel, joint_position, joint_velocity,
-/// expected_contacts=None)` → dict(q (23,), v (22,), contacts (2,) bool, status str),
+/// expected_contacts=None)` → dict(q (23,), v (22,), contacts (2,) bool, touchdown (2,) bool, status str),
 /// `covariance()` → (21, 21). Coordinates as `Dynamics` (q = [pelvis xyz, quat wxyz, 16 joints],
 /// v = [linear velocity world, angular velocity pelvis frame, 16 rates]); IMU in its own frame.
 #[pyclass(module = "cassie_control")]
@@ -83,6 +83,7 @@ impl Estimator {
         d.set_item("q", PyArray1::from_slice(py, &out.q))?;
         d.set_item("v", PyArray1::from_slice(py, &out.v))?;
         d.set_item("contacts", PyArray1::from_slice(py, &out.contacts))?;
+        d.set_item("touchdown", PyArray1::from_slice(py, &out.touchdown))?;
         d.set_item("status", out.status.as_str())?;
         Ok(d)
     }

@@ -70,12 +70,17 @@ class EstimatorObserver:
     ``error_from``: errors are accumulated from this time on (s; the estimator runs from 0).
     ``feed_estimate``: False runs the estimator alongside but hands the TRUE state to the
     controller (the open-loop experiment).
+    ``feed_contacts``: the controller's foot contacts (touchdown ends flight, standing, the
+    ``detected`` window) are the estimator's touchdown detector's (spring deflections, the
+    ``[touchdown]`` settings), as on the robot binary (``sensed_contacts()``); False (default):
+    MuJoCo's foot contacts, as without an estimator.
     """
 
     def __init__(self, noise: bool = True, seed: int = 0, gyro_std: float = GYRO_STD, accel_std: float = ACCEL_STD,
                  gyro_bias=GYRO_BIAS, accel_bias=ACCEL_BIAS, encoder_std: float = ENCODER_STD,
                  encoder_rate_std: float = ENCODER_RATE_STD, settings_toml: str | None = MUJOCO_SETTINGS,
-                 feed_estimate: bool = True, record: bool = False, error_from: float = 0.0):
+                 feed_estimate: bool = True, record: bool = False, error_from: float = 0.0,
+                 feed_contacts: bool = False):
         self.noise = noise
         self.seed = seed
         self.gyro_std = gyro_std if noise else 0.0
@@ -86,6 +91,7 @@ class EstimatorObserver:
         self.encoder_rate_std = encoder_rate_std if noise else 0.0
         self.settings_toml = settings_toml
         self.feed_estimate = feed_estimate
+        self.feed_contacts = feed_contacts
         self.record = record
         self.error_from = error_from
         self.est = None
@@ -118,6 +124,7 @@ class EstimatorObserver:
         self.q_est = self.q_true.copy()
         self.v_est = self.v_true.copy()
         self.contacts = np.zeros(2, bool)
+        self.touchdown = np.zeros(2, bool)
         self.statuses: dict[str, int] = {}
         self._n = 0
         self._sq = np.zeros(5)  # sums of squares: |dv|², roll², pitch², dz², |dxy_v|² unused
@@ -146,6 +153,7 @@ class EstimatorObserver:
             jv = jv + self.encoder_rate_std * r[22:38]
         out = self.est.step(t, gyro, accel, jp, jv)
         self.q_est, self.v_est, self.contacts = out["q"], out["v"], out["contacts"]
+        self.touchdown = out["touchdown"]
         s = out["status"]
         self.statuses[s] = self.statuses.get(s, 0) + 1
         if t >= self.error_from - 1e-12:
@@ -162,6 +170,13 @@ class EstimatorObserver:
         q_next, v_next = np.zeros(23), np.zeros(22)
         self.jm.state(d, q_next, v_next)
         self.q_true, self.v_true, self.t_true = q_next, v_next, float(d.time)
+
+    def sensed_contacts(self):
+        """The contacts the controller gets (``simulate`` asks after ``observe``): the estimator's
+        touchdown flags [left, right] with ``feed_contacts``, else None (MuJoCo's)."""
+        if not (self.feed_contacts and self.feed_estimate):
+            return None
+        return bool(self.touchdown[0]), bool(self.touchdown[1])
 
     def observe(self, m, d, t, q, v):
         if not self.feed_estimate:

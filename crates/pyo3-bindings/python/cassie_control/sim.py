@@ -141,7 +141,8 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
     replaces the true state the controller sees (e.g. the state estimator fed by simulated
     sensors; it is called every control tick with the state the encoders give, which it may
     ignore); if it has ``bind(model_map, encoders)`` that is called first with the run's
-    ``ModelMap`` and ``realism.Encoders`` (None when exact).
+    ``ModelMap`` and ``realism.Encoders`` (None when exact); if it has ``sensed_contacts()`` and that
+    returns a (left, right) pair, the controller gets those foot contacts instead of MuJoCo's.
     ``controller_time_offset``: added to the time the controller sees (shifts the FSM clock
     against the real touchdowns); a function of t gives a time-varying offset (a constant one is
     absorbed by the controller, whose clock starts at its first tick). ``model``: a path, or an
@@ -206,7 +207,9 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
         if encoders is not None:
             encoders.quantise(q_enc[7:])
         q_c, v_c = (q_enc, v) if observer is None else observer.observe(m, d, t, q_enc, v)
-        u = ctrl.step(t + (controller_time_offset(t) if callable(controller_time_offset) else controller_time_offset), q_c, v_c, command if t >= run_at - 0.5 * CONTROL_DT else (0.0, 0.0, 0.0), contacts=(feet[0], feet[1]))
+        sensed = observer.sensed_contacts() if hasattr(observer, "sensed_contacts") else None
+        contacts = (feet[0], feet[1]) if sensed is None else sensed
+        u = ctrl.step(t + (controller_time_offset(t) if callable(controller_time_offset) else controller_time_offset), q_c, v_c, command if t >= run_at - 0.5 * CONTROL_DT else (0.0, 0.0, 0.0), contacts=contacts)
         if ctrl.last_status() not in ("solved", "almost_solved"):
             failures += 1
         actuation.command(u)

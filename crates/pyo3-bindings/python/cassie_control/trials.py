@@ -24,9 +24,11 @@ Sources (``sources.SOURCES``): ``terrain`` (m), ``timing`` (s), ``push`` (N), ``
 on the floor), ``model`` (= ``mass`` + ``stiffness``), ``none``.
 
 Other options:
-- ``--state est,true``: the controller sees the state estimator (``estimation.EstimatorObserver``,
+- ``--state est,true,robot``: the controller sees the state estimator (``estimation.EstimatorObserver``,
   noisy IMU and encoders seeded by the trial's seed) or the true state. Default ``est``;
-  ``--no-estimator`` is ``--state true``.
+  ``--no-estimator`` is ``--state true``. With ``est`` the controller's foot contacts are still
+  MuJoCo's; ``robot`` is the estimate with the estimator's spring-deflection contacts too, as the
+  robot binary runs (``EstimatorObserver(feed_contacts=True)``).
 - ``--realism LIST``: ``sim.Realism`` presets, ``hardware`` (default) or ``ideal``, each optionally
   with overrides, e.g. ``hardware+latency_ticks=0`` (fields of ``realism.Realism``). A ``contact``
   source overrides the realism's contact time constant.
@@ -103,7 +105,7 @@ GAIN_OBJECTIVES: dict[str, list[float]] = {
     "pelvis_trans_left_stance": [0.0, 10.0, 5.0], "pelvis_trans_right_stance": [0.0, 10.0, 5.0],
     "pelvis_rot": [10.0, 10.0, 5.0], "left_foot": [5.0, 5.0, 5.0], "right_foot": [5.0, 5.0, 5.0],
 }
-STATES = ("true", "est")
+STATES = ("true", "est", "robot")
 #: Fields of a trial spec; with the settings digest they are the trial's key (resume).
 SPEC_KEYS = ("speed", "condition", "sources", "seed", "duration", "state", "kd_scale", "realism", "settings_sha", "model",
              "joint_map")
@@ -243,9 +245,10 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
     text = settings_for(spec["condition"], kd_scale=float(spec.get("kd_scale", 1.0)))
     window = float(tomllib.loads(text).get("gait", {}).get("blend", {}).get("window", 0.05))
     observer = None
-    if spec.get("state", "true") == "est":
+    if spec.get("state", "true") in ("est", "robot"):
         from .estimation import EstimatorObserver
-        observer = EstimatorObserver(noise=True, seed=int(np.random.default_rng([seed, 1000]).integers(2 ** 31)))
+        observer = EstimatorObserver(noise=True, seed=int(np.random.default_rng([seed, 1000]).integers(2 ** 31)),
+                                     feed_contacts=spec["state"] == "robot")
     elif spec.get("state", "true") != "true":
         raise ValueError(f"unknown state {spec['state']!r} (one of {', '.join(STATES)})")
     sensor = sim.ContactSensor(m, names)

@@ -122,7 +122,7 @@ def _where(s: dict) -> str:
     extra = []
     if s.get("realism"):
         extra.append(s["realism"])
-    extra.append("estimate" if s.get("state") == "est" else "true state")
+    extra.append({"est": "estimate", "robot": "estimate and its contacts"}.get(s.get("state"), "true state"))
     if float(s.get("kd_scale", 1.0)) != 1.0:
         extra.append(f"Kd ×{s['kd_scale']:g}")
     return f"{w} ({', '.join(extra)})"
