@@ -65,13 +65,14 @@ def test_gain_defaults_are_the_controllers_own():
 
 
 @pytest.mark.parametrize("sources,state", [("terrain=0.03+timing=0.03", "true"), ("push=60+payload=5", "true"),
-                                           ("mass=0.2+stiffness=0.2+height=0.03", "true"), ("contact=0.005", "est")])
+                                           ("mass=0.2+stiffness=0.2+height=0.03", "true"), ("contact=0.005", "est"),
+                                           ("none", "robot")])
 def test_trial_reproduces_from_its_seed(sources, state):
     spec = trials.make_spec(1.0, "nominal", sources, 3, 2.2, state, realism="ideal")
     a, b = trials.run_trial(spec), trials.run_trial(spec)
     assert json.dumps(a) == json.dumps(b)
     assert a["duration"] > 0 and "du_impact_p99" in a and "limit_run_max" in a
-    assert ("vel_err_rms" in a) == (state == "est")
+    assert ("vel_err_rms" in a) == (state in ("est", "robot"))
 
 
 def _campaign(tmp_path, *extra):
