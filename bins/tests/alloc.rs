@@ -117,7 +117,10 @@ struct Measured {
     sends: u64,
 }
 
-/// 2000 warm-up packets (nominal), then 1000 counted ones on `path`.
+/// Packets before counting: 2 s of the 2 kHz link, the standing start and the first strides.
+const WARM_UP_PACKETS: usize = 4000;
+
+/// [`WARM_UP_PACKETS`] warm-up packets (nominal), then 1000 counted ones on `path`.
 fn measure<C: ControllerTransport, R: RobotTransport>(
     robot: &mut Robot,
     link: &mut C,
@@ -172,9 +175,9 @@ fn measure<C: ControllerTransport, R: RobotTransport>(
         sends += if counting { link.stats().sent - sent0 } else { 0 };
     };
     rt::enter();
-    // Warm-up over a whole stride: the first packet resets the estimator, and each gait mode's
-    // QP allocates on its first solve.
-    for _ in 0..2000 {
+    // Warm-up over whole strides: the first packet resets the estimator, and each gait mode's
+    // QP allocates on its first solve (and frees a block of that solve at its next one).
+    for _ in 0..WARM_UP_PACKETS {
         step(robot, false, Path::Nominal);
     }
     let pool0 = rt::stats();

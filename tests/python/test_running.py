@@ -152,6 +152,9 @@ def test_toe_track_rate_feeds_the_levelling_rate_forward():
 
     def swing_toe(track: bool):
         text = set_toml(Controller.default_settings(), "references.toe", "track_rate", "true" if track else "false")
+        # On the measured state: the delay compensation's prediction moves the target by v̇·τ
+        # terms that the finite difference below would count as error.
+        text = set_toml(text, "controller", "delay_compensation", "0.0")
         rows = []
 
         def on_tick(t, c, d):
