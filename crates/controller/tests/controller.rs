@@ -1,22 +1,14 @@
 //! The controller's settings, its behaviour on bad input, and its allocation count.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+mod common;
 
+use common::{stand, without_line};
 use controller::{Controller, ControllerSettings, DEFAULT_SETTINGS};
 use fsm::{Activity, Command, Mode};
 use osc::QpStatus;
 
 #[global_allocator]
 static GLOBAL: alloc_counter::CountingAllocator = alloc_counter::CountingAllocator;
-
-/// The settings text without its lines that set `key`.
-fn without_line(text: &str, key: &str) -> String {
-    text.lines().filter(|l| !l.starts_with(key)).collect::<Vec<_>>().join("\n") + "\n"
-}
-
-fn stand() -> (Vec<f64>, Vec<f64>) {
-    let cassie = dynamics::Cassie::shipped().expect("model");
-    (cassie.keyframe("stand").expect("stand").to_vec(), vec![0.0; 22])
-}
 
 #[test]
 fn shipped_settings_load_and_bad_settings_are_named() {

@@ -1,7 +1,9 @@
 //! The actuation-delay compensation (`controller.delay_compensation`): the state it predicts,
 //! checked against an independent fine integration, and its settings check.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+mod common;
 
+use common::{stand, without_line};
 use controller::{Controller, ControllerSettings, DEFAULT_SETTINGS};
 use dynamics::cassie::{NQ, NV};
 use fsm::Command;
@@ -16,16 +18,6 @@ fn with_compensation(tau: &str) -> Result<Controller, controller::ControllerErro
     assert!(text.contains("delay_compensation"), "the shipped file has no [controller] table");
     let settings = ControllerSettings::from_toml_str(&text)?;
     Controller::new(dynamics::Cassie::shipped().expect("model"), settings)
-}
-
-/// The settings text without its lines that set `key`.
-fn without_line(text: &str, key: &str) -> String {
-    text.lines().filter(|l| !l.starts_with(key)).collect::<Vec<_>>().join("\n") + "\n"
-}
-
-fn stand() -> (Vec<f64>, Vec<f64>) {
-    let cassie = dynamics::Cassie::shipped().expect("model");
-    (cassie.keyframe("stand").expect("stand").to_vec(), vec![0.0; NV])
 }
 
 /// A velocity with every coordinate moving: the base translating and turning about all three

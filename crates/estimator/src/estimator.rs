@@ -58,22 +58,7 @@ impl EstimatorSettings {
             return Err(EstimatorError::InvalidSetting { field: "encoder_noise_std", reason: "must be finite and >= 0" });
         }
         self.ekf.validate()?;
-        self.touchdown.validate().map_err(|e| match e {
-            EstimatorError::InvalidSetting { field, reason } => {
-                EstimatorError::InvalidSetting { field: field.strip_prefix("contact.").map_or(field, touchdown_field), reason }
-            }
-            other => other,
-        })
-    }
-}
-
-/// `touchdown.<name>` for a contact-settings field name (the error names the table it came from).
-fn touchdown_field(name: &str) -> &'static str {
-    match name {
-        "knee_threshold" => "touchdown.knee_threshold",
-        "heel_threshold" => "touchdown.heel_threshold",
-        "release_margin" => "touchdown.release_margin",
-        _ => "touchdown",
+        self.touchdown.validate_as(["touchdown.knee_threshold", "touchdown.heel_threshold", "touchdown.release_margin"])
     }
 }
 

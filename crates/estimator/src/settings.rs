@@ -174,10 +174,16 @@ impl EkfSettings {
 }
 
 impl ContactSettings {
-    /// Check every field's range.
+    /// Check every field's range (errors name the fields as in `[ekf.contact]`).
     pub fn validate(&self) -> Result<(), EstimatorError> {
-        check(self.knee_threshold.is_finite(), "contact.knee_threshold", "must be finite")?;
-        check(self.heel_threshold.is_finite(), "contact.heel_threshold", "must be finite")?;
-        check(self.release_margin.is_finite() && self.release_margin >= 0.0, "contact.release_margin", "must be finite and >= 0")
+        self.validate_as(["contact.knee_threshold", "contact.heel_threshold", "contact.release_margin"])
+    }
+
+    /// [`ContactSettings::validate`] with the names the errors give the knee threshold, heel
+    /// threshold and release margin (the table they were read from).
+    pub(crate) fn validate_as(&self, fields: [&'static str; 3]) -> Result<(), EstimatorError> {
+        check(self.knee_threshold.is_finite(), fields[0], "must be finite")?;
+        check(self.heel_threshold.is_finite(), fields[1], "must be finite")?;
+        check(self.release_margin.is_finite() && self.release_margin >= 0.0, fields[2], "must be finite and >= 0")
     }
 }
