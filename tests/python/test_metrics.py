@@ -123,3 +123,21 @@ def test_feedback_peaks_and_touchdown_offsets():
     assert out["td_offset_mean"] == pytest.approx(0.020)
     assert out["peak_foot_act"] == pytest.approx(7.0) and out["peak_foot_raw_act"] == pytest.approx(14.0)
     assert out["peak_foot_pred"] == pytest.approx(7.0)  # 2.43 is within ±50 ms of 2.40
+
+
+def test_rate_metrics_known_answers():
+    q = np.zeros((100, 3))
+    q[10, 1] = -17.0  # over the bound, the peak (sign ignored)
+    q[20:25, 2] = 16.5  # five more ticks over
+    q[30, 0] = 16.0  # at the bound: not over
+    r = M.rate_metrics(q, ["a", "b", "c"])
+    assert r == {"peak_joint_rate": 17.0, "peak_joint_rate_name": "b", "rate_over_ticks": 6}
+    assert M.rate_metrics(q, ["a", "b", "c"], bound=16.9)["rate_over_ticks"] == 1
+    q[50, 0] = np.nan  # a non-finite rate is the worst case, never hidden
+    r = M.rate_metrics(q, ["a", "b", "c"])
+    assert r["peak_joint_rate"] == np.inf and r["peak_joint_rate_name"] == "a" and r["rate_over_ticks"] == 7
+    assert M.rate_metrics(np.zeros((0, 3)))["peak_joint_rate"] == 0.0
+    with pytest.raises(ValueError, match="2 motor names for 3 columns"):
+        M.rate_metrics(q, ["a", "b"])
+    with pytest.raises(ValueError, match="ticks, motors"):
+        M.rate_metrics(np.zeros(5))

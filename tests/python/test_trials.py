@@ -73,6 +73,8 @@ def test_trial_reproduces_from_its_seed(sources, state):
     assert json.dumps(a) == json.dumps(b)
     assert a["duration"] > 0 and "du_impact_p99" in a and "limit_run_max" in a
     assert ("vel_err_rms" in a) == (state in ("est", "robot"))
+    # Running moves the joints, well below any motor's no-load speed in 2 s at 1 m/s.
+    assert 0.5 < a["peak_joint_rate"] < 16.0 and a["peak_joint_rate_name"].endswith("_motor")
 
 
 def _campaign(tmp_path, *extra):

@@ -39,6 +39,11 @@ Definitions (each function's docstring repeats its own):
   ``vel_err_impact_max``: mean over touchdowns of the largest e within ±w of each;
   ``vel_err_impact_p99``: p99 of e over the ticks near impacts; ``vel_err_rms``: RMS of e over the
   ticks at or after ``warmup``.
+- **Joint rate**: |q̇[k, i]| (rad/s) of motor joint i (the joint the motor drives, joint side) at
+  tick k, true state. ``peak_joint_rate``: its maximum over the motors and the whole run, from
+  standing; ``peak_joint_rate_name``: that motor; ``rate_over_ticks``: ticks at which some motor
+  joint turns faster than ``RATE_BOUND`` (issue 11: 16 rad/s, a 20 % margin below the robot
+  binary's 20 rad/s velocity trip).
 """
 
 from __future__ import annotations
@@ -51,6 +56,8 @@ import numpy as np
 MIN_OFF = 0.03
 #: Relative tolerance of "at the torque limit": |u| ≥ (1 − REL_TOL) · limit.
 REL_TOL = 1e-3
+#: Motor-joint rate bound (rad/s): issue 11's 16 rad/s, 20 % below the binary's 20 rad/s trip.
+RATE_BOUND = 16.0
 
 
 def touchdowns(t: np.ndarray, contact: np.ndarray, min_off: float = MIN_OFF) -> list[list[float]]:
@@ -238,3 +245,21 @@ def touchdown_metrics(t, mode, contact, fb, warmup: float, window: float) -> dic
             out[f"peak_{key}_{at}"] = feedback_peaks(t, times, fb[key], window, warmup)
             out[f"peak_{key}_raw_{at}"] = feedback_peaks(t, times, fb[f"{key}_raw"], window, warmup)
     return out
+
+
+def rate_metrics(qdot: np.ndarray, motor_names: Sequence[str] | None = None, bound: float = RATE_BOUND) -> dict:
+    """Motor-joint rate metrics (module docstring) of ``qdot`` ((n, motors), rad/s, one row per
+    tick): ``peak_joint_rate`` (rad/s), ``peak_joint_rate_name``, ``rate_over_ticks`` (ticks with
+    some |q̇| > ``bound``). Non-finite rates count as over the bound and as the peak (inf)."""
+    q = np.abs(np.asarray(qdot, float))
+    if q.ndim != 2:
+        raise ValueError(f"qdot must be (ticks, motors); got shape {q.shape}")
+    names = list(motor_names) if motor_names is not None else [str(i) for i in range(q.shape[1])]
+    if len(names) != q.shape[1]:
+        raise ValueError(f"{len(names)} motor names for {q.shape[1]} columns")
+    if not len(q):
+        return {"peak_joint_rate": 0.0, "peak_joint_rate_name": None, "rate_over_ticks": 0}
+    q = np.where(np.isfinite(q), q, np.inf)
+    i, j = np.unravel_index(int(np.argmax(q)), q.shape)
+    return {"peak_joint_rate": float(q[i, j]), "peak_joint_rate_name": names[j],
+            "rate_over_ticks": int(np.count_nonzero((q > bound).any(axis=1)))}

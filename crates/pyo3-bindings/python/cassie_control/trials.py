@@ -258,6 +258,7 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
     fb = {k: np.full(n, np.nan) for k in ("foot_raw", "foot", "pelvis_raw", "pelvis")}
     u_cmd, u_app, lim = np.zeros((n, 10)), np.zeros((n, 10)), np.zeros((n, 10))
     v_true, v_est = np.zeros((n, 3)), np.zeros((n, 3))
+    qdot = np.zeros((n, 10))  # motor-joint rates (true state), for the 16 rad/s bound
     st: dict = {"k": 0}
 
     def setup(ctrl):
@@ -288,6 +289,7 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
         u_app[k] = d.ctrl[st["act"]] * st["gear"]
         lim[k] = st["motors"].limit(d.qvel[st["dof"]]) if st["speed_limit"] else st["static"]
         v_true[k] = d.qvel[st["base_v"]:st["base_v"] + 3]
+        qdot[k] = d.qvel[st["dof"]]
         if observer is not None:
             v_est[k] = observer.v_est[:3]
         obj = r["objectives"]
@@ -313,6 +315,7 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
     tds = sorted(x for f in M.touchdowns(t_arr, contact) for x in f)
     out["window"] = window
     out.update(M.effort_metrics(t_arr, u_cmd[:k], lim[:k], tds, window, WARMUP, st.get("names"), u_applied=u_app[:k], mode=mode))
+    out.update(M.rate_metrics(qdot[:k], st.get("names")))
     if observer is not None:
         out.update(M.velocity_error_metrics(t_arr, v_true[:k], v_est[:k], tds, window, WARMUP))
     if trace:

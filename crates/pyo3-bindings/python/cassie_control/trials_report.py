@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import metrics as M
 from . import sources as S
 
 REFS = ("off", "nominal")
@@ -78,9 +79,11 @@ def summarise(rows: list[dict], order: list[str], refs: tuple[str, ...] = REFS) 
                   "peak_pelvis_raw_pred", "peak_foot_raw_act", "peak_pelvis_raw_act", "du_impact_p99", "du_all_p99",
                   "limit_fraction", "vel_err_impact_max", "vel_err_impact_p99", "vel_err_rms", "du_impact_noswitch_p99"):
             s[k] = _mean(rs, k)
-        for k in ("du_impact_max", "du_all_max", "limit_run_max"):
+        for k in ("du_impact_max", "du_all_max", "limit_run_max", "peak_joint_rate"):
             s[k] = _max(rs, k)
         s["limit_run_over"] = sum(1 for r in rs if (r.get("limit_run_max") or 0) > LIMIT_RUN_BOUND)
+        rated = [r for r in rs if r.get("peak_joint_rate") is not None]  # rows from before the metric have none
+        s["rate_over"] = sum(1 for r in rated if r["peak_joint_rate"] > M.RATE_BOUND) if rated else None
         s["distinct"] = distinct_runs(rs)
         for ref in refs:
             other = by.get((v, src, realism, state, kd, ref))
@@ -111,6 +114,11 @@ def _falls(s: dict) -> str:
     """"falls / N", and "(one distinct run)" when every trial of the cell came out the same."""
     text = f"{s['falls']} / {s['n']}"
     return text + " (one distinct run)" if s["n"] > 1 and s.get("distinct") == 1 else text
+
+
+def _over(count, n) -> str:
+    """"count / n", or "–" when the rows have no such metric."""
+    return "–" if count is None else f"{count} / {n}"
 
 
 def _f(x, fmt="{:.2f}", none="–"):
@@ -156,8 +164,9 @@ def effort_table(summary: list[dict]) -> str:
              "same, without mode switches | "
              "max Δu near TD (max) | max Δu p99 all (mean) | time at a torque limit (%) | longest run at a limit (ticks, max) | "
              f"trials with a run > {LIMIT_RUN_BOUND} ticks | "
+             f"peak motor-joint rate (rad/s, max) | trials over {M.RATE_BOUND:g} rad/s | "
              "‖v̂ − v‖ peak near TD (m/s, mean) | vs off: max Δu p99 lower / higher, p | same, without mode switches |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def cmp(vs, key):
         if vs is None or f"{key}_p" not in vs:
@@ -173,6 +182,7 @@ def effort_table(summary: list[dict]) -> str:
                      f"{_f(s['du_impact_max'], '{:.1f}')} | {_f(s['du_all_p99'], '{:.1f}')} | "
                      f"{_f(s['limit_fraction'] and s['limit_fraction'] * 100, '{:.2f}')} | {_f(s['limit_run_max'], '{:.0f}')} | "
                      f"{s['limit_run_over']} / {s['n']} | "
+                     f"{_f(s.get('peak_joint_rate'), '{:.1f}')} | {_over(s.get('rate_over'), s['n'])} | "
                      f"{_f(s['vel_err_impact_max'], '{:.3f}')} | {cmp_} |")
     return "\n".join(lines)
 
