@@ -270,6 +270,7 @@ impl Controller {
                 raibert_gains: s.references.raibert.gains,
                 rest_length: s.controller.rest_length,
                 swing_height: s.references.swing.mid_height,
+                footstep_z: None,
             },
             |sch| sch.at(vx),
         );

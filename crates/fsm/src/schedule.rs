@@ -1,5 +1,6 @@
-//! The speed-scheduled gait: stance and flight durations, Raibert gains, pelvis height and swing
-//! apex as functions of the commanded sagittal speed, by linear interpolation in a table.
+//! The speed-scheduled gait: stance and flight durations, Raibert gains, pelvis height, swing
+//! apex and footstep height as functions of the commanded sagittal speed, by linear
+//! interpolation in a table.
 
 use serde::Deserialize;
 
@@ -25,6 +26,13 @@ pub struct GaitPoint {
     pub rest_length: f64,
     /// Lift of the swing spline's mid knot (m), as [`crate::SwingSettings::mid_height`].
     pub swing_height: f64,
+    /// Touchdown target of the swing toe relative to the pelvis (m, yaw frame z, negative), as
+    /// [`crate::RaibertSettings::z`]; `None` (the column left out): that setting. Given in every
+    /// row or in none. The swing spline ends there at the nominal touchdown, so it sets when the
+    /// foot meets the ground: a target above the ground at the pelvis's touchdown height lands
+    /// the foot after the clock has started the stance.
+    #[serde(default)]
+    pub footstep_z: Option<f64>,
 }
 
 impl GaitPoint {
@@ -37,6 +45,7 @@ impl GaitPoint {
             raibert_gains: [l(self.raibert_gains[0], other.raibert_gains[0]), l(self.raibert_gains[1], other.raibert_gains[1])],
             rest_length: l(self.rest_length, other.rest_length),
             swing_height: l(self.swing_height, other.swing_height),
+            footstep_z: self.footstep_z.zip(other.footstep_z).map(|(a, b)| l(a, b)),
         }
     }
 
@@ -52,6 +61,11 @@ impl GaitPoint {
         }
         if !self.raibert_gains.iter().all(|g| g.is_finite() && *g >= 0.0) {
             return Err(FsmError::InvalidSetting { field: "gait_schedule.raibert_gains", reason: "must be finite and >= 0" });
+        }
+        if let Some(z) = self.footstep_z
+            && !(z.is_finite() && (-1.2..=-0.5).contains(&z))
+        {
+            return Err(FsmError::InvalidSetting { field: "gait_schedule.footstep_z", reason: "must be in [-1.2, -0.5] m (below the pelvis)" });
         }
         if self.rest_length > 1.1 || self.stance_duration > 1.0 || self.flight_duration > 0.3 {
             return Err(FsmError::InvalidSetting {
@@ -82,6 +96,9 @@ impl GaitSchedule {
         }
         for r in rows {
             r.validate()?;
+        }
+        if rows.iter().any(|r| r.footstep_z.is_some()) && rows.iter().any(|r| r.footstep_z.is_none()) {
+            return Err(FsmError::InvalidSetting { field: "gait_schedule.footstep_z", reason: "must be given in every row or in none" });
         }
         if rows.windows(2).any(|w| w[1].speed <= w[0].speed) {
             return Err(FsmError::InvalidSetting { field: "gait_schedule.speed", reason: "rows must be in strictly increasing speed" });

@@ -4,7 +4,7 @@
 use fsm::{GaitPoint, GaitSchedule};
 
 fn row(speed: f64, ts: f64, tf: f64, l0: f64) -> GaitPoint {
-    GaitPoint { speed, stance_duration: ts, flight_duration: tf, raibert_gains: [0.3, 0.6], rest_length: l0, swing_height: 0.1 }
+    GaitPoint { speed, stance_duration: ts, flight_duration: tf, raibert_gains: [0.3, 0.6], rest_length: l0, swing_height: 0.1, footstep_z: None }
 }
 
 #[test]
@@ -30,4 +30,20 @@ fn bad_tables_are_named() {
     assert!(err(&[row(0.0, 0.3, 0.5, 0.85)]).contains("flight_duration"));
     assert!(err(&[GaitPoint { swing_height: f64::NAN, ..row(0.0, 0.3, 0.1, 0.85) }]).contains("swing_height"));
     assert!(err(&vec![row(0.0, 0.3, 0.1, 0.85); 13]).contains("rows"));
+}
+
+#[test]
+fn footstep_heights_interpolate_and_must_be_in_every_row() {
+    let z = |speed, z| GaitPoint { footstep_z: Some(z), ..row(speed, 0.25, 0.1, 0.9) };
+    let s = GaitSchedule::new(&[z(0.0, -0.875), z(2.0, -0.875), z(2.5, -0.90)]).unwrap();
+    assert_eq!(s.at(1.0).footstep_z, Some(-0.875));
+    assert!((s.at(2.25).footstep_z.unwrap() + 0.8875).abs() < 1e-12);
+    assert_eq!(s.at(9.0).footstep_z, Some(-0.90));
+    // Left out everywhere: None (the Raibert setting's z applies).
+    assert_eq!(GaitSchedule::new(&[row(0.0, 0.3, 0.1, 0.85), row(1.0, 0.3, 0.1, 0.85)]).unwrap().at(0.5).footstep_z, None);
+    let err = |rows: &[GaitPoint]| GaitSchedule::new(rows).unwrap_err().to_string();
+    assert!(err(&[z(0.0, -0.875), row(1.0, 0.3, 0.1, 0.85)]).contains("every row or in none"));
+    for bad in [f64::NAN, 0.1, -1.5] {
+        assert!(err(&[z(0.0, bad)]).contains("footstep_z"), "{bad}");
+    }
 }
