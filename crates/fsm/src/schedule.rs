@@ -65,7 +65,10 @@ impl GaitPoint {
         if let Some(z) = self.footstep_z
             && !(z.is_finite() && (-1.2..=-0.5).contains(&z))
         {
-            return Err(FsmError::InvalidSetting { field: "gait_schedule.footstep_z", reason: "must be in [-1.2, -0.5] m (below the pelvis)" });
+            return Err(FsmError::InvalidSetting {
+                field: "gait_schedule.footstep_z",
+                reason: "must be in [-1.2, -0.5] m (below the pelvis)",
+            });
         }
         if self.rest_length > 1.1 || self.stance_duration > 1.0 || self.flight_duration > 0.3 {
             return Err(FsmError::InvalidSetting {

@@ -4,7 +4,15 @@
 use fsm::{GaitPoint, GaitSchedule};
 
 fn row(speed: f64, ts: f64, tf: f64, l0: f64) -> GaitPoint {
-    GaitPoint { speed, stance_duration: ts, flight_duration: tf, raibert_gains: [0.3, 0.6], rest_length: l0, swing_height: 0.1, footstep_z: None }
+    GaitPoint {
+        speed,
+        stance_duration: ts,
+        flight_duration: tf,
+        raibert_gains: [0.3, 0.6],
+        rest_length: l0,
+        swing_height: 0.1,
+        footstep_z: None,
+    }
 }
 
 #[test]
