@@ -256,3 +256,21 @@ def test_joint_names_match_mujoco_order(dyn):
     assert dyn.joint_names == names
     # and the velocity index of each joint matches MuJoCo's dof address
     assert [int(m.jnt_dofadr[j]) for j in range(1, m.njnt)] == list(range(6, 22))
+
+
+def test_errors_survive_pickling_across_processes():
+    """A worker's error reaches the parent of a process pool (trials, gait_eval) as itself: its
+    class is importable under its own module name, so pickle can rebuild it."""
+    import pickle
+    from concurrent.futures import ProcessPoolExecutor
+
+    for cls in (cc.CassieControlError, cc.SettingsError, cc.ShapeError,
+                cc.ModelError, cc.UnknownNameError):
+        assert cls.__module__ == "cassie_control._native"
+        e = pickle.loads(pickle.dumps(cls("what is wrong")))
+        assert type(e) is cls and str(e) == "what is wrong"
+    with ProcessPoolExecutor(1) as pool:
+        with pytest.raises(cc.SettingsError, match="footstep_z"):
+            pool.submit(cc.Controller, "[[gait_schedule]]\nspeed = 0.0\nstance_duration = 0.25\n"
+                        "flight_duration = 0.1\nraibert_gains = [0.3, 0.6]\nrest_length = 0.9\n"
+                        "swing_height = 0.15\nfootstep_z = 0.3\n").result()

@@ -6,11 +6,11 @@ use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 
-create_exception!(_native, CassieControlError, PyException, "Base class of every cassie_control error.");
-create_exception!(_native, ShapeError, CassieControlError, "An array has the wrong shape or holds NaN.");
-create_exception!(_native, UnknownNameError, CassieControlError, "A body, frame or joint name is not in the model.");
-create_exception!(_native, ModelError, CassieControlError, "A model file is malformed.");
-create_exception!(_native, SettingsError, CassieControlError, "A settings file or value is invalid.");
+create_exception!(cassie_control._native, CassieControlError, PyException, "Base class of every cassie_control error.");
+create_exception!(cassie_control._native, ShapeError, CassieControlError, "An array has the wrong shape or holds NaN.");
+create_exception!(cassie_control._native, UnknownNameError, CassieControlError, "A body, frame or joint name is not in the model.");
+create_exception!(cassie_control._native, ModelError, CassieControlError, "A model file is malformed.");
+create_exception!(cassie_control._native, SettingsError, CassieControlError, "A settings file or value is invalid.");
 
 pub(crate) fn state_err(e: dynamics::StateError) -> PyErr {
     ShapeError::new_err(e.to_string())
