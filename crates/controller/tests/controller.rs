@@ -239,10 +239,10 @@ fn the_speed_integral_is_bounded_while_ramping_and_saturates_at_its_limit() {
     assert_eq!(last, 0.25, "the correction did not saturate at speed_integral_limit");
 }
 
-/// The swing splines' target heights (m, relative to the pelvis) over 1.5 s of running on the
-/// stand pose, with the shipped schedule's `footstep_z` column set to `z` in every row, or
-/// removed (`None`: the Raibert setting's z).
-fn swing_target_heights(z: Option<f64>) -> Vec<f64> {
+/// The Raibert setting's z, and the swing splines' target heights (m, relative to the pelvis)
+/// over 1.5 s of running on the stand pose, with the shipped schedule's `footstep_z` column set
+/// to `z` in every row, or removed (`None`: the Raibert setting's z).
+fn swing_target_heights(z: Option<f64>) -> (f64, Vec<f64>) {
     let text = without_line(DEFAULT_SETTINGS, "footstep_z");
     let text = match z {
         Some(z) => text.replace("[[gait_schedule]]\n", &format!("[[gait_schedule]]\nfootstep_z = {z}\n")),
@@ -253,20 +253,19 @@ fn swing_target_heights(z: Option<f64>) -> Vec<f64> {
     let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
     let (q, v) = stand();
     c.request(fsm::GaitRequest::Run);
-    let mut out = vec![raibert_z];
+    let mut heights = Vec::new();
     for k in 0..1500 {
         c.step(k as f64 * 1e-3, &q, &v, Command::default(), None);
-        out.extend(c.record().swing.iter().flatten().map(|s| s.knots()[2].z));
+        heights.extend(c.record().swing.iter().flatten().map(|s| s.knots()[2].z));
     }
-    out
+    (raibert_z, heights)
 }
 
 #[test]
 fn the_schedules_footstep_height_is_the_swing_targets() {
-    let without = swing_target_heights(None);
-    let (raibert_z, without) = (without[0], &without[1..]);
+    let (raibert_z, without) = swing_target_heights(None);
     assert!(without.len() > 500, "the gait swings");
     assert!(without.iter().all(|z| (z - raibert_z).abs() < 1e-12), "without the column: the Raibert z");
-    let with = swing_target_heights(Some(-0.93));
-    assert!(with[1..].len() == without.len() && with[1..].iter().all(|z| (z + 0.93).abs() < 1e-12));
+    let (_, with) = swing_target_heights(Some(-0.93));
+    assert!(with.len() == without.len() && with.iter().all(|z| (z + 0.93).abs() < 1e-12));
 }

@@ -23,6 +23,13 @@ impl ContactDetector {
         Ok(Self { settings, sensed: [false; MAX_CONTACTS], held_ticks: [u32::MAX; MAX_CONTACTS], output: [false; MAX_CONTACTS] })
     }
 
+    /// Back to every foot out of contact, as [`ContactDetector::new`] leaves it.
+    pub fn reset(&mut self) {
+        self.sensed = [false; MAX_CONTACTS];
+        self.held_ticks = [u32::MAX; MAX_CONTACTS];
+        self.output = [false; MAX_CONTACTS];
+    }
+
     /// One tick. `knee`, `heel`: spring deflections per foot (rad, left then right);
     /// `expected`: the FSM's expected contact per foot (ignored for `SensedOnly`).
     /// Non-finite deflections count as "not compressed". Returns the fused contact flags.

@@ -269,13 +269,8 @@ impl StateEstimator {
             EkfStatus::RejectedPose(f) => return EstimatorStatus::RejectedPose(f),
             _ => return EstimatorStatus::RejectedPose(PoseFault::NonFinite),
         }
-        // Settings were validated at construction, so this cannot fail; keep the old one if it did.
-        if let Ok(d) = ContactDetector::new(self.settings.ekf.contact) {
-            self.detector = d;
-        }
-        if let Ok(d) = ContactDetector::new(self.settings.touchdown) {
-            self.touchdown = d;
-        }
+        self.detector.reset();
+        self.touchdown.reset();
         self.held = None;
         self.joint_position.copy_from_slice(&q[7..]);
         self.joint_velocity.copy_from_slice(&v[6..]);
