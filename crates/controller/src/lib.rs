@@ -134,8 +134,6 @@ pub(crate) struct Plan {
     stance: Stance,
     alpha: f64,
     impact_foot: Option<usize>,
-    /// The OSC's per-foot contact-force regulariser multiplier (`pending_touchdown_force_scale`).
-    contact_force_scale: [f64; 2],
 }
 
 /// Kinematics every plan uses, from this tick's forward kinematics.
@@ -329,17 +327,9 @@ impl Controller {
         self.t_last = if backwards { self.t_last } else { t };
         let tf = t - t0;
         self.record.swing = [None; 2]; // set by the running plan (the log's 3D view, crates/viz)
-        self.record.contact_force_scale = [1.0; 2]; // likewise
         // Time that goes backwards (or is not finite) makes the tick unusable, not a panic.
         let plan = if backwards { None } else { self.prepare(tf, dt, q, v, &command, contacts) };
-        let p = plan.unwrap_or(Plan {
-            mode: Mode::LeftStance,
-            osc_mode: 0,
-            stance: Stance::Left,
-            alpha: 0.0,
-            impact_foot: None,
-            contact_force_scale: [1.0; 2],
-        });
+        let p = plan.unwrap_or(Plan { mode: Mode::LeftStance, osc_mode: 0, stance: Stance::Left, alpha: 0.0, impact_foot: None });
         let (mode, alpha, impact_foot, stance) = (p.mode, p.alpha, p.impact_foot, p.stance);
         let input = OscInput {
             q,
@@ -350,7 +340,6 @@ impl Controller {
             alpha: if plan.is_some() { alpha } else { 0.0 },
             impact_foot,
             dt: self.settings.controller.dt,
-            contact_force_scale: p.contact_force_scale,
         };
         let started = std::time::Instant::now();
         let out = self.osc.update(&self.cassie, &mut self.data, &input);

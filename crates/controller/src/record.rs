@@ -46,9 +46,6 @@ pub struct TickRecord {
     /// The speed integral's correction added to the (sagittal, lateral) velocity command that
     /// the Raibert footstep sees (m/s, yaw frame; `controller.speed_integral_gain`).
     pub speed_correction: [f64; 2],
-    /// Multiplier of each foot's contact-force regulariser [left, right]: above 1 while a stance
-    /// foot's touchdown is overdue (`controller.pending_touchdown_force_scale`), else 1.
-    pub contact_force_scale: [f64; 2],
     /// Projection blend α.
     pub alpha: f64,
     /// Foot of the projection's impact: 0 left, 1 right, −1 none.
@@ -89,7 +86,6 @@ impl Default for TickRecord {
             activity: 0,
             ramp: 0.0,
             speed_correction: [0.0; 2],
-            contact_force_scale: [1.0; 2],
             alpha: 0.0,
             impact_foot: -1,
             u: [0.0; 10],

@@ -159,26 +159,7 @@ impl Controller {
             Mode::RightStance => Stance::Right,
             _ => Stance::Flight,
         };
-        // A late landing: the clock's stance has started but its foot is not sensed down yet. The
-        // QP then carries little force on it until it lands (within the window).
-        let comp = &self.settings.controller;
-        let mut contact_force_scale = [1.0; 2];
-        if let Some(side) = out.mode.stance_side()
-            && comp.pending_touchdown_force_scale > 1.0
-            && out.time_in_mode < comp.pending_touchdown_window
-            && contacts.is_none_or(|c| !c[side.index()])
-        {
-            let model = &self.cassie.model;
-            let mut vz = 0.0;
-            for p in &self.cassie.contacts[side.index()] {
-                vz += dynamics::point_velocity(model, &self.data, p.body, &p.point).map_or(0.0, |v| 0.5 * v.z);
-            }
-            if vz < -comp.pending_touchdown_speed {
-                contact_force_scale[side.index()] = comp.pending_touchdown_force_scale;
-            }
-        }
-        self.record.contact_force_scale = contact_force_scale;
         debug_assert!(mode_index(out.mode) < osc_mode::STAND);
-        Some(Plan { mode: out.mode, osc_mode: mode_index(out.mode), stance, alpha, impact_foot, contact_force_scale })
+        Some(Plan { mode: out.mode, osc_mode: mode_index(out.mode), stance, alpha, impact_foot })
     }
 }

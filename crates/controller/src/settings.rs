@@ -67,19 +67,6 @@ pub struct CompositionSettings {
     /// predicted τ ahead, q ⊕ (v + ½ v̇ τ) τ and v + v̇ τ, with v̇ the previous tick's QP
     /// accelerations (zero after a tick without a usable QP). 0 = off. Default 0.
     pub delay_compensation: f64,
-    /// Multiplier of the contact-force regulariser of a stance foot whose touchdown has not been
-    /// sensed yet (a late landing: the clock has started the stance, the foot is still in the
-    /// air), for at most `pending_touchdown_window` s into the stance. Without it the QP takes
-    /// the airborne foot as held by the ground and the toe spins up before the foot lands
-    /// (docs/experiments.md, "Footstep height and the late touchdown"). 1 = off. Default 1.
-    pub pending_touchdown_force_scale: f64,
-    /// How long into a stance a touchdown not yet sensed keeps its foot's force scaled (s).
-    /// Default 0.04.
-    pub pending_touchdown_window: f64,
-    /// A stance foot counts as still in the air while its contact points descend faster than
-    /// this (m/s, world z; the foot stops within a tick or two of landing, well before the
-    /// spring-deflection detector reports it). Default 0.2.
-    pub pending_touchdown_speed: f64,
 }
 
 impl Default for CompositionSettings {
@@ -95,9 +82,6 @@ impl Default for CompositionSettings {
             speed_integral_limit: 1.0,
             speed_integral_ramp_fraction: 0.1,
             delay_compensation: 0.0,
-            pending_touchdown_force_scale: 1.0,
-            pending_touchdown_window: 0.04,
-            pending_touchdown_speed: 0.2,
         }
     }
 }
@@ -206,24 +190,6 @@ impl ControllerSettings {
             return Err(ControllerError::Setting(format!(
                 "controller.delay_compensation must be in [0, 0.02] s, got {}",
                 c.delay_compensation
-            )));
-        }
-        if !(finite(c.pending_touchdown_force_scale) && (1.0..=1e6).contains(&c.pending_touchdown_force_scale)) {
-            return Err(ControllerError::Setting(format!(
-                "controller.pending_touchdown_force_scale must be in [1, 1e6], got {}",
-                c.pending_touchdown_force_scale
-            )));
-        }
-        if !(finite(c.pending_touchdown_window) && (0.0..=0.1).contains(&c.pending_touchdown_window)) {
-            return Err(ControllerError::Setting(format!(
-                "controller.pending_touchdown_window must be in [0, 0.1] s, got {}",
-                c.pending_touchdown_window
-            )));
-        }
-        if !(finite(c.pending_touchdown_speed) && c.pending_touchdown_speed >= 0.0) {
-            return Err(ControllerError::Setting(format!(
-                "controller.pending_touchdown_speed must be finite and >= 0 m/s, got {}",
-                c.pending_touchdown_speed
             )));
         }
         if !finite(c.pelvis_lateral_offset) {

@@ -45,11 +45,6 @@ pub struct OscInput<'a> {
     pub impact_foot: Option<usize>,
     /// Control period (s), for the fallback's decay.
     pub dt: f64,
-    /// Multiplier of each foot's contact-force regulariser [left, right] (1: the settings'
-    /// weight). A large value keeps the QP from leaning on a stance foot whose touchdown has not
-    /// been sensed: the foot keeps its soft contact rows (it moves on at its velocity) but carries
-    /// little force until it lands.
-    pub contact_force_scale: [f64; 2],
 }
 
 /// Which command was sent.
@@ -594,20 +589,9 @@ impl Osc {
             p[(k, k)] += (s.w_input + s.w_input_smoothing) * wk;
             qv[k] -= s.w_input_smoothing * wk * self.u_prev[k];
         }
-        // Contact forces ½ (1+α) w_λ λᵀ diag λ, times each foot's `contact_force_scale`.
-        let mut j = NU;
-        for foot in 0..2 {
-            if !input.stance.feet()[foot] {
-                continue;
-            }
-            let f = input.contact_force_scale[foot];
-            let f = if f.is_finite() && f > 0.0 { f } else { 1.0 };
-            for a in 0..6 {
-                if j + a < NX {
-                    p[(j + a, j + a)] += f * scale * s.w_lambda_c * s.w_lambda_c_axes[a % 3];
-                }
-            }
-            j += 6;
+        // Contact forces ½ (1+α) w_λ λᵀ diag λ.
+        for j in NU..NX {
+            p[(j, j)] += scale * s.w_lambda_c * s.w_lambda_c_axes[(j - NU) % 3];
         }
         // Holonomic forces ½ (1+α) w_h ‖Λx + λ₀‖².
         let wh = scale * s.w_lambda_h;
