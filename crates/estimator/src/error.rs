@@ -36,7 +36,8 @@ pub enum DtFault {
     NonFinite,
     /// dt ≤ 0.
     NonPositive,
-    /// dt > `EkfSettings::max_dt`.
+    /// dt > `EkfSettings::max_dt` (one propagation), or > `EkfSettings::max_gap` (a step of
+    /// the estimator).
     TooLarge,
 }
 

@@ -85,8 +85,12 @@ pub enum EstimatorStatus {
     Ok,
     /// First sample after construction or reset: the time base was set, nothing propagated.
     Initialized,
-    /// The time stamp was non-finite, repeated, backwards or too far after the previous one: the
-    /// filter state is unchanged. For a finite stamp the time base restarts at this sample.
+    /// Propagated over a gap longer than `max_dt` (lost samples; at most `max_gap`) on the last
+    /// IMU sample, then corrected: usable, but less certain.
+    BridgedGap,
+    /// The time stamp was non-finite, repeated, backwards or more than `max_gap` after the
+    /// previous one: the filter state is unchanged. For a finite stamp the time base restarts at
+    /// this sample.
     RejectedDt(DtFault),
     /// The IMU sample was non-finite or out of range: state and time base unchanged.
     RejectedImu(ImuFault),
@@ -107,6 +111,7 @@ impl EstimatorStatus {
         match self {
             Self::Ok => "ok",
             Self::Initialized => "initialized",
+            Self::BridgedGap => "bridged_gap",
             Self::RejectedDt(DtFault::NonFinite) => "rejected_dt_non_finite",
             Self::RejectedDt(DtFault::NonPositive) => "rejected_dt_non_positive",
             Self::RejectedDt(DtFault::TooLarge) => "rejected_dt_too_large",
@@ -123,9 +128,9 @@ impl EstimatorStatus {
         }
     }
 
-    /// True for `Ok` and `Initialized`.
+    /// True for `Ok`, `Initialized` and `BridgedGap` (a usable estimate).
     pub fn is_ok(&self) -> bool {
-        matches!(self, Self::Ok | Self::Initialized)
+        matches!(self, Self::Ok | Self::Initialized | Self::BridgedGap)
     }
 }
 
@@ -320,13 +325,19 @@ impl StateEstimator {
             return EstimatorStatus::Initialized;
         };
         let dt = s.t - prev.t;
-        if dt <= 0.0 || dt > self.settings.ekf.max_dt {
+        let (max_dt, max_gap) = (self.settings.ekf.max_dt, self.settings.ekf.max_gap.max(self.settings.ekf.max_dt));
+        if dt <= 0.0 || dt > max_gap {
             self.held = Some(now); // restart the time base here; the state is held
             return EstimatorStatus::RejectedDt(if dt <= 0.0 { DtFault::NonPositive } else { DtFault::TooLarge });
         }
-        match self.ekf.propagate(&prev.gyro, &prev.accel, dt) {
-            EkfStatus::Ok => {}
-            other => return EstimatorStatus::PropagationFailed(other),
+        // A gap of lost samples is bridged on the last IMU sample, in steps of at most max_dt.
+        let steps = (dt / max_dt).ceil().max(1.0);
+        let h = dt / steps;
+        for _ in 0..steps as u32 {
+            match self.ekf.propagate(&prev.gyro, &prev.accel, h) {
+                EkfStatus::Ok => {}
+                other => return EstimatorStatus::PropagationFailed(other),
+            }
         }
         self.held = Some(now);
         self.ekf.last_gyro = s.gyro; // output ω at the current sample
@@ -341,6 +352,7 @@ impl StateEstimator {
             return EstimatorStatus::RejectedEncoders(0);
         }
         match self.ekf.correct(&self.legs.measurements(flags)) {
+            EkfStatus::Ok if dt > max_dt => EstimatorStatus::BridgedGap,
             EkfStatus::Ok => EstimatorStatus::Ok,
             other => EstimatorStatus::CorrectionRejected(other),
         }

@@ -71,8 +71,16 @@ pub struct EkfSettings {
     pub p0_accel_bias: f64,
     /// Gravity in world (m/s²). Default (0, 0, −9.81).
     pub gravity: [f64; 3],
-    /// Largest accepted time step (s). Default 0.005.
+    /// Largest time step of one propagation (s). Default 0.005.
     pub max_dt: f64,
+    /// Largest gap between samples that [`crate::StateEstimator::step`] bridges (s): a sample
+    /// more than `max_dt` after the previous one (lost packets) is propagated to on the previous
+    /// IMU sample, held over the gap in steps of at most `max_dt`, then corrected as usual
+    /// (status `BridgedGap`). A longer gap is rejected and the state held. Holding the state
+    /// over a gap of lost packets left the filter 6 cm behind a robot running at 2.5 m/s after
+    /// three 9 ms gaps, and its height 15 cm low (docs/experiments.md, "Lost packets and the
+    /// estimate"). `max_dt` (or less) turns bridging off. Default 0.05.
+    pub max_gap: f64,
     /// Largest accepted |ω| (rad/s). Default 35.
     pub max_gyro: f64,
     /// Largest accepted |a| (m/s²). Default 160.
@@ -112,6 +120,7 @@ impl Default for EkfSettings {
             p0_accel_bias: 1e-2,
             gravity: [0.0, 0.0, -9.81],
             max_dt: 0.005,
+            max_gap: 0.05,
             max_gyro: 35.0,
             max_accel: 160.0,
             max_contact_distance: 1.5,
@@ -160,6 +169,7 @@ impl EkfSettings {
         check(pos(self.p0_accel_bias), "p0_accel_bias", "must be finite and > 0")?;
         check(self.gravity.iter().all(|g| g.is_finite()), "gravity", "must be finite")?;
         check(pos(self.max_dt), "max_dt", "must be finite and > 0")?;
+        check(pos(self.max_gap), "max_gap", "must be finite and > 0 (<= max_dt: no bridging)")?;
         check(pos(self.max_gyro), "max_gyro", "must be finite and > 0")?;
         check(pos(self.max_accel), "max_accel", "must be finite and > 0")?;
         check(pos(self.max_contact_distance), "max_contact_distance", "must be finite and > 0")?;

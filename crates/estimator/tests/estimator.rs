@@ -114,6 +114,48 @@ fn bad_time_steps_are_rejected_and_the_state_is_held() {
 }
 
 #[test]
+fn a_gap_of_lost_samples_is_bridged_on_the_last_imu_sample() {
+    // Ballistic flight (springs unloaded: no contact, accelerometer reads zero specific force)
+    // at 2.5 m/s forward: the exact motion is x = x0 + 2.5 t, z = z0 + v_z t − ½ g t². The samples
+    // of 20 ms are lost (the robot link drops packets); the estimate must follow the flight through
+    // the gap, not hold where it was (which would leave it 5 cm behind).
+    let (q0, j) = stand();
+    let mut est = StateEstimator::new(cassie(), EstimatorSettings::default()).unwrap();
+    let v0 = [2.5, 0.0, 0.8];
+    let mut v = [0.0; 22];
+    v[..3].copy_from_slice(&v0);
+    assert_eq!(est.reset(&q0, &v), EstimatorStatus::Initialized);
+    let fly = |t: f64| SensorSample { t, gyro: Vector3::zeros(), accel: Vector3::zeros(), joint_position: j, joint_velocity: [0.0; 16] };
+    let exact = |t: f64| [q0[0] + v0[0] * t, q0[2] + v0[2] * t - 0.5 * 9.81 * t * t];
+    est.step(&fly(0.0), None);
+    for k in 1..=20 {
+        assert_eq!(est.step(&fly(k as f64 * DT), None).status, EstimatorStatus::Ok);
+    }
+    let t_after = 20.0 * DT + 0.02;
+    let out = est.step(&fly(t_after), None);
+    assert_eq!(out.status, EstimatorStatus::BridgedGap);
+    assert!(out.status.is_ok());
+    assert_eq!(out.contacts, [false, false]);
+    let [x, z] = exact(t_after);
+    assert!((out.q[0] - x).abs() < 1e-6 && (out.q[2] - z).abs() < 1e-6, "q {:?} vs exact x {x} z {z}", &out.q[..3]);
+    assert!((out.v[2] - (v0[2] - 9.81 * t_after)).abs() < 1e-6, "v_z {}", out.v[2]);
+    // The next regular tick is plain Ok again; a gap beyond max_gap is still rejected and held.
+    assert_eq!(est.step(&fly(t_after + DT), None).status, EstimatorStatus::Ok);
+    let held = *est.output();
+    let far = t_after + DT + EstimatorSettings::default().ekf.max_gap + 1e-3;
+    let out = est.step(&fly(far), None);
+    assert_eq!(out.status, EstimatorStatus::RejectedDt(DtFault::TooLarge));
+    assert_eq!(out.q[..7], held.q[..7]);
+    // With bridging off (max_gap = max_dt) the 20 ms gap is rejected, as before.
+    let mut s = EstimatorSettings::default();
+    s.ekf.max_gap = s.ekf.max_dt;
+    let mut est = StateEstimator::new(cassie(), s).unwrap();
+    est.reset(&q0, &v);
+    est.step(&fly(0.0), None);
+    assert_eq!(est.step(&fly(0.02), None).status, EstimatorStatus::RejectedDt(DtFault::TooLarge));
+}
+
+#[test]
 fn bad_sensor_values_never_panic_or_produce_nan() {
     let (mut est, _, j) = standing_estimator();
     est.step(&sample(0.0, j), None);
