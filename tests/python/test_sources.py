@@ -166,3 +166,30 @@ def test_every_source_on_menageries_cassie():
     eq0 = d0.efc_pos[d0.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY]
     eq1 = d1.efc_pos[d1.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY]
     assert len(eq1) == len(eq0) == 12 and np.max(np.abs(eq1 - eq0)) < 1e-4  # 4 connect rods, kept closed
+
+
+def test_loss_bursts_are_seeded_and_spaced():
+    b = S.build(S.parse("loss=0.009"), 3, 30.0)
+    lost = b.lost_samples
+    assert b.draws == {"loss_bursts": len(lost)} and 4 <= len(lost) <= 15
+    assert all(abs((t1 - t0) - 0.009) < 1e-9 for t0, t1 in lost)
+    assert 1.0 <= lost[0][0] <= 5.0
+    gaps = np.diff([t0 for t0, _ in lost])
+    assert np.all(gaps >= 2.009 - 1e-9) and np.all(gaps <= 6.009 + 1e-9)
+    assert S.build(S.parse("loss=0.009"), 3, 30.0).lost_samples == lost
+    assert S.build(S.parse("loss=0.009"), 4, 30.0).lost_samples != lost
+    assert S.build(S.parse("none"), 3, 30.0).lost_samples == []
+
+
+def test_lost_samples_reach_the_estimator_as_a_bridged_gap():
+    """A 20 ms burst of lost samples while standing: the observer gives the estimator nothing for
+    its 40 physics steps, and the next sample is propagated across the gap (status bridged_gap),
+    so the estimate stays on the robot."""
+    from cassie_control.estimation import EstimatorObserver
+    from cassie_control.sim import simulate
+    obs = EstimatorObserver(noise=False, seed=0, lost=[(1.2, 1.22)], record=False)
+    res = simulate(duration=1.6, speed=0.0, observer=obs)
+    assert not res.fell
+    assert obs.statuses.get("lost") == 40, obs.statuses
+    assert obs.statuses.get("bridged_gap") == 1, obs.statuses
+    assert abs(obs.q_est[2] - obs.q_true[2]) < 0.01

@@ -229,6 +229,30 @@ def test_define_a_condition_of_its_own():
     assert proc.returncode == 2 and "condition 'bad'" in proc.stderr and "stance_duration" in proc.stderr
 
 
+def test_a_condition_can_set_the_estimators_settings():
+    """``estimator.TABLE.key`` overrides go to the observer's estimator settings, not the
+    controller's; they change the trial's key; the loss source refuses the true state."""
+    name, items = trials.define_condition("nogap:off;estimator.ekf.max_gap=0.005;estimator.main.encoder_noise_std=0.02")
+    trials._register([(name, items)])
+    try:
+        text = trials.estimator_settings_for("nogap")
+        import tomllib
+        est = tomllib.loads(text)
+        assert est["ekf"]["max_gap"] == 0.005 and est["encoder_noise_std"] == 0.02
+        assert est["ekf"]["ground_height_std"] == 0.006  # the harness's settings underneath
+        from cassie_control import Estimator
+        Estimator(text)
+        assert "max_gap" not in trials.settings_for("nogap")
+        assert trials.estimator_settings_for("off") is None
+        a = trials.make_spec(2.5, "off", "loss=0.009", 0, 5.0, state="robot")
+        b = trials.make_spec(2.5, "nogap", "loss=0.009", 0, 5.0, state="robot")
+        assert a["settings_sha"] != b["settings_sha"]
+        with pytest.raises(ValueError, match="needs --state est or robot"):
+            trials.run_trial(trials.make_spec(1.0, "off", "loss=0.009", 0, 2.0, state="true"))
+    finally:
+        trials.CONDITIONS.pop("nogap", None)
+
+
 def test_a_cell_that_repeats_one_run_says_so():
     """A deterministic cell (the payload on the true state) gives every seed the same run: the
     table says "one distinct run" instead of implying 16 independent trials; a cell whose trials

@@ -74,14 +74,17 @@ class EstimatorObserver:
     ``detected`` window) are the estimator's touchdown detector's (spring deflections, the
     ``[touchdown]`` settings), as on the robot binary (``sensed_contacts()``); False (default):
     MuJoCo's foot contacts, as without an estimator.
+    ``lost``: intervals [t0, t1) (s) of lost sensor samples (the trials' ``loss`` source): in them
+    the estimator gets nothing and its last estimate is what the controller sees.
     """
 
     def __init__(self, noise: bool = True, seed: int = 0, gyro_std: float = GYRO_STD, accel_std: float = ACCEL_STD,
                  gyro_bias=GYRO_BIAS, accel_bias=ACCEL_BIAS, encoder_std: float = ENCODER_STD,
                  encoder_rate_std: float = ENCODER_RATE_STD, settings_toml: str | None = MUJOCO_SETTINGS,
                  feed_estimate: bool = True, record: bool = False, error_from: float = 0.0,
-                 feed_contacts: bool = False):
+                 feed_contacts: bool = False, lost=()):
         self.noise = noise
+        self.lost = [(float(a), float(b)) for a, b in lost]
         self.seed = seed
         self.gyro_std = gyro_std if noise else 0.0
         self.accel_std = accel_std if noise else 0.0
@@ -140,6 +143,13 @@ class EstimatorObserver:
     def sim_step(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         """After each ``mj_step``: ``sensordata`` belongs to the state saved at the previous call."""
         q, v, t = self.q_true, self.v_true, self.t_true
+        if any(a <= t < b for a, b in self.lost):
+            # A lost sample: the estimator gets nothing, its estimate is held until the next one.
+            self.statuses["lost"] = self.statuses.get("lost", 0) + 1
+            q_next, v_next = np.zeros(23), np.zeros(22)
+            self.jm.state(d, q_next, v_next)
+            self.q_true, self.v_true, self.t_true = q_next, v_next, float(d.time)
+            return
         gyro = d.sensordata[self.gyro_adr:self.gyro_adr + 3] + self.gyro_bias
         accel = d.sensordata[self.accel_adr:self.accel_adr + 3] + self.accel_bias
         jp, jv = q[7:], v[6:]

@@ -31,6 +31,10 @@ Sources (``SOURCES``; magnitude units in brackets):
   ``hardware``), in whole 1 ms control ticks. Deterministic. Not a model edit: the trial harness
   applies it with ``with_delay``. At 2.5 m/s the gait falls at +2 ms (docs/experiments.md,
   "Actuation delay").
+- ``loss`` [s]: bursts of lost sensor samples, each this long, starting every 2–6 s (uniform) from
+  1 s on: the state estimator gets no sample in a burst and the controller runs on its held
+  estimate (the robot link drops packets: bursts of ~9 ms, a few a minute, in the binary's runs
+  against the bridge). Needs the estimator (``--state est`` or ``robot``).
 - ``model`` [fraction]: the earlier campaigns' composite, kept as shorthand: ``mass`` and
   ``stiffness`` at the same magnitude.
 
@@ -53,7 +57,7 @@ from . import terrain as T
 SOURCES: dict[str, tuple[int, str]] = {
     "none": (0, ""), "terrain": (1, "m"), "timing": (2, "s"), "push": (3, "N"), "model": (4, "×"),
     "payload": (5, "kg"), "mass": (6, "×"), "stiffness": (7, "×"), "contact": (8, "s"), "height": (9, "m"),
-    "delay": (10, "s"),
+    "delay": (10, "s"), "loss": (11, "s"),
 }
 #: The control period the ``delay`` source counts in (s).
 TICK = 1e-3
@@ -112,6 +116,7 @@ def describe(name: str, mag: float) -> str:
         "contact": lambda: f"contact τ {mag * 1000:g} ms",
         "height": lambda: f"start height ±{mag * 100:g} cm",
         "delay": lambda: f"delay +{mag * 1000:g} ms",
+        "loss": lambda: f"sample loss {mag * 1000:g} ms bursts",
     }[name]()
 
 
@@ -146,6 +151,8 @@ class Built:
     perturb: Callable | None
     clock_offset: float | Callable[[float], float]
     draws: dict
+    #: Intervals [t0, t1) (s) in which the estimator gets no sensor sample (``loss``).
+    lost_samples: list = dataclasses.field(default_factory=list)
 
 
 def _free_body(m: mujoco.MjModel) -> int:
@@ -308,6 +315,18 @@ def build(sources: Sequence[Sequence], seed: int, duration: float, path=None, jo
             offset = T.ClockJitter(gen, mag, duration)
         elif name == "delay":
             draws["extra_delay_s"] = mag  # applied to the run's Realism by the caller (with_delay)
+        elif name == "loss":
+            lost = loss_bursts(gen, mag, duration)
+            draws["loss_bursts"] = len(lost)
     mujoco.mj_setConst(m, mujoco.MjData(m))  # subtree masses etc. after the mass edits
     perturb = None if not hooks else hooks[0] if len(hooks) == 1 else T.Chain(*hooks)
-    return Built(m, perturb, offset, draws)
+    return Built(m, perturb, offset, draws, lost if "loss" in names else [])
+
+
+def loss_bursts(gen: np.random.Generator, length: float, duration: float) -> list[tuple[float, float]]:
+    """The ``loss`` source's bursts [t0, t0 + length): the first after 1–5 s, then every 2–6 s."""
+    out, t = [], 1.0 + float(gen.uniform(0.0, 4.0))
+    while t < duration:
+        out.append((round(t, 6), round(t + length, 6)))
+        t += length + float(gen.uniform(2.0, 6.0))
+    return out

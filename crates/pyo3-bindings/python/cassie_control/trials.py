@@ -21,7 +21,8 @@ Cells (campaign mode):
 Sources (``sources.SOURCES``): ``terrain`` (m), ``timing`` (s), ``push`` (N), ``delay`` (s), ``payload`` (kg),
 ``mass`` (fraction: every link's mass and inertia), ``stiffness`` (fraction: every spring),
 ``contact`` (s: the foot/floor contact time constant), ``height`` (m: start pelvis height, feet kept
-on the floor), ``model`` (= ``mass`` + ``stiffness``), ``none``.
+on the floor), ``loss`` (s: bursts of lost sensor samples, with the estimator), ``model``
+(= ``mass`` + ``stiffness``), ``none``.
 
 Other options:
 - ``--state est,true,robot``: the controller sees the state estimator (``estimation.EstimatorObserver``,
@@ -160,11 +161,44 @@ def settings_for(condition: str, base: str | None = None, kd_scale: float = 1.0)
     velocity gains × ``kd_scale`` (written only when ≠ 1)."""
     text = _base(base)
     for table, key, value in CONDITIONS[condition]:
-        text = set_toml(text, table, key, value)
+        if not _is_estimator(table):
+            text = set_toml(text, table, key, value)
     if kd_scale != 1.0:
         for name, kd in scaled_kd(text, kd_scale).items():
             text = set_toml(text, f"objectives.{name}", "kd", "[" + ", ".join(f"{x!r}" for x in kd) + "]")
     return text
+
+
+def _is_estimator(table: str) -> bool:
+    return table == "estimator" or table.startswith("estimator.")
+
+
+def estimator_settings_for(condition: str) -> str | None:
+    """The estimator settings text of a condition: the harness's (``estimation.MUJOCO_SETTINGS``)
+    with the condition's ``estimator.TABLE.key`` overrides, e.g. ``estimator.ekf.max_gap=0.005``;
+    None when it has none (the observer's default)."""
+    items = [(t, k, v) for t, k, v in CONDITIONS[condition] if _is_estimator(t)]
+    if not items:
+        return None
+    from .estimation import MUJOCO_SETTINGS
+    text = MUJOCO_SETTINGS
+    for table, key, value in items:
+        sub = table.partition(".")[2]
+        if not sub:
+            raise ValueError(f"condition {condition!r}: estimator settings need estimator.TABLE.key (top-level keys: estimator.main.key)")
+        text = _set_top(text, key, value) if sub == "main" else set_toml(text, sub, key, value)
+    return text
+
+
+def _set_top(text: str, key: str, value: str) -> str:
+    """``text`` with the top-level ``key = value`` (before the first table)."""
+    lines = text.splitlines()
+    end = next((i for i, l in enumerate(lines) if l.lstrip().startswith("[")), len(lines))
+    for i in range(end):
+        if re.match(rf"\s*{re.escape(key)}\s*=", lines[i]):
+            lines[i] = f"{key} = {value}"
+            return "\n".join(lines) + "\n"
+    return "\n".join(lines[:end] + [f"{key} = {value}"] + lines[end:]) + "\n"
 
 
 def settings_sha(text: str) -> str:
@@ -216,7 +250,7 @@ def make_spec(speed, condition, sources, seed, duration, state="est", kd_scale=1
             "seed": int(seed), "duration": float(duration), "state": state, "kd_scale": float(kd_scale), "realism": realism}
     if model or joint_map:
         spec["model"], spec["joint_map"] = str(model), str(joint_map)
-    spec["settings_sha"] = settings_sha(settings_for(condition, base, kd_scale))
+    spec["settings_sha"] = settings_sha(settings_for(condition, base, kd_scale) + (estimator_settings_for(condition) or ""))
     return spec
 
 
@@ -247,10 +281,14 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
     observer = None
     if spec.get("state", "true") in ("est", "robot"):
         from .estimation import EstimatorObserver
+        est_text = estimator_settings_for(spec["condition"])
         observer = EstimatorObserver(noise=True, seed=int(np.random.default_rng([seed, 1000]).integers(2 ** 31)),
-                                     feed_contacts=spec["state"] == "robot")
+                                     feed_contacts=spec["state"] == "robot", lost=built.lost_samples,
+                                     **({} if est_text is None else {"settings_toml": est_text}))
     elif spec.get("state", "true") != "true":
         raise ValueError(f"unknown state {spec['state']!r} (one of {', '.join(STATES)})")
+    elif "loss" in dict(srcs):
+        raise ValueError("source 'loss' drops the estimator's sensor samples: it needs --state est or robot")
     sensor = sim.ContactSensor(m, names)
     n = int(round(dur / 1e-3))
     t_arr, mode, alpha = np.zeros(n), np.full(n, -1), np.zeros(n)
@@ -459,7 +497,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "'+field=value' overrides, e.g. hardware+latency_ticks=0")
     p.add_argument("--define", action="append", default=[], metavar="NAME:[BASE;]table.key=value;...",
                    help="a condition of its own (repeatable): an existing condition BASE plus settings overrides, e.g. "
-                        "'legacy:off;gait.variable_timing=false' (TOML values)")
+                        "'legacy:off;gait.variable_timing=false' (TOML values); estimator.TABLE.key (or "
+                        "estimator.main.key for a top-level one) sets the estimator's, e.g. 'nogap:off;estimator.ekf.max_gap=0.005'")
     p.add_argument("--refs", type=_names, default=["off", "nominal"],
                    help="conditions every other one is compared with, paired (default off,nominal)")
     p.add_argument("--gain-margin", action="store_true",
