@@ -182,14 +182,18 @@ def test_loss_bursts_are_seeded_and_spaced():
 
 
 def test_lost_samples_reach_the_estimator_as_a_bridged_gap():
-    """A 20 ms burst of lost samples while standing: the observer gives the estimator nothing for
-    its 40 physics steps, and the next sample is propagated across the gap (status bridged_gap),
-    so the estimate stays on the robot."""
+    """A 20 ms burst of lost packets while standing: the estimator gets nothing for its 40
+    physics steps and the controller skips 20 ticks; the next sample is propagated across the gap
+    (status bridged_gap), so the estimate stays on the robot."""
     from cassie_control.estimation import EstimatorObserver
     from cassie_control.sim import simulate
     obs = EstimatorObserver(noise=False, seed=0, lost=[(1.2, 1.22)], record=False)
-    res = simulate(duration=1.6, speed=0.0, observer=obs)
+    ticks = []
+    res = simulate(duration=1.6, speed=0.0, observer=obs, on_tick=lambda t, c, d: ticks.append((t, c.record()["t"])))
     assert not res.fell
+    # The controller does not tick in the burst: its record stays at 1.199 s for 20 ticks.
+    silent = [(t, tr) for t, tr in ticks if tr < t - 1e-9]
+    assert len(silent) == 20 and all(abs(tr - 1.199) < 1e-9 for _, tr in silent), silent
     assert obs.statuses.get("lost") == 40, obs.statuses
     assert obs.statuses.get("bridged_gap") == 1, obs.statuses
     assert abs(obs.q_est[2] - obs.q_true[2]) < 0.01

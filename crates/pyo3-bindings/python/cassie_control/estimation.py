@@ -74,8 +74,9 @@ class EstimatorObserver:
     ``detected`` window) are the estimator's touchdown detector's (spring deflections, the
     ``[touchdown]`` settings), as on the robot binary (``sensed_contacts()``); False (default):
     MuJoCo's foot contacts, as without an estimator.
-    ``lost``: intervals [t0, t1) (s) of lost sensor samples (the trials' ``loss`` source): in them
-    the estimator gets nothing and its last estimate is what the controller sees.
+    ``lost``: intervals [t0, t1) (s) of lost packets (the trials' ``loss`` source): in them the
+    estimator gets no sample and the controller does not tick (``link_lost``); the motors keep
+    its last command.
     """
 
     def __init__(self, noise: bool = True, seed: int = 0, gyro_std: float = GYRO_STD, accel_std: float = ACCEL_STD,
@@ -180,6 +181,12 @@ class EstimatorObserver:
         q_next, v_next = np.zeros(23), np.zeros(22)
         self.jm.state(d, q_next, v_next)
         self.q_true, self.v_true, self.t_true = q_next, v_next, float(d.time)
+
+    def link_lost(self, t: float) -> bool:
+        """Whether the control tick at ``t`` falls in a burst of lost samples (``lost``): the robot's
+        packet never reached the controller, so ``simulate`` skips the tick and the motors keep
+        their last command."""
+        return any(a <= t < b for a, b in self.lost)
 
     def sensed_contacts(self):
         """The contacts the controller gets (``simulate`` asks after ``observe``): the estimator's

@@ -142,7 +142,9 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
     sensors; it is called every control tick with the state the encoders give, which it may
     ignore); if it has ``bind(model_map, encoders)`` that is called first with the run's
     ``ModelMap`` and ``realism.Encoders`` (None when exact); if it has ``sensed_contacts()`` and that
-    returns a (left, right) pair, the controller gets those foot contacts instead of MuJoCo's.
+    returns a (left, right) pair, the controller gets those foot contacts instead of MuJoCo's; if
+    it has ``link_lost(t)`` and that is true, the tick at t is lost (no controller step; the motors
+    keep the last command).
     ``controller_time_offset``: added to the time the controller sees (shifts the FSM clock
     against the real touchdowns); a function of t gives a time-varying offset (a constant one is
     absorbed by the controller, whose clock starts at its first tick). ``model``: a path, or an
@@ -203,16 +205,22 @@ def simulate(duration: float = 10.0, speed: float = 1.0, lateral: float = 0.0, y
             ctrl.request_run()
         jm.state(d, q, v)
         feet, other = sensor.read(d)
-        q_enc[:] = q
-        if encoders is not None:
-            encoders.quantise(q_enc[7:])
-        q_c, v_c = (q_enc, v) if observer is None else observer.observe(m, d, t, q_enc, v)
-        sensed = observer.sensed_contacts() if hasattr(observer, "sensed_contacts") else None
-        contacts = (feet[0], feet[1]) if sensed is None else sensed
-        u = ctrl.step(t + (controller_time_offset(t) if callable(controller_time_offset) else controller_time_offset), q_c, v_c, command if t >= run_at - 0.5 * CONTROL_DT else (0.0, 0.0, 0.0), contacts=contacts)
-        if ctrl.last_status() not in ("solved", "almost_solved"):
-            failures += 1
-        actuation.command(u)
+        if observer is not None and hasattr(observer, "link_lost") and observer.link_lost(t):
+            # The robot's packet never reached the controller: no tick, and the motors keep the
+            # last command they got (as the bridge and the robot do).
+            actuation.command(u)
+        else:
+            q_enc[:] = q
+            if encoders is not None:
+                encoders.quantise(q_enc[7:])
+            q_c, v_c = (q_enc, v) if observer is None else observer.observe(m, d, t, q_enc, v)
+            sensed = observer.sensed_contacts() if hasattr(observer, "sensed_contacts") else None
+            contacts = (feet[0], feet[1]) if sensed is None else sensed
+            t_c = t + (controller_time_offset(t) if callable(controller_time_offset) else controller_time_offset)
+            u = ctrl.step(t_c, q_c, v_c, command if t >= run_at - 0.5 * CONTROL_DT else (0.0, 0.0, 0.0), contacts=contacts)
+            if ctrl.last_status() not in ("solved", "almost_solved"):
+                failures += 1
+            actuation.command(u)
         apply_actuation(d, mm, actuation)
         if on_tick is not None:
             on_tick(t, ctrl, d)

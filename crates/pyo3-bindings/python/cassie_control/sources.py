@@ -31,10 +31,10 @@ Sources (``SOURCES``; magnitude units in brackets):
   ``hardware``), in whole 1 ms control ticks. Deterministic. Not a model edit: the trial harness
   applies it with ``with_delay``. At 2.5 m/s the gait falls at +2 ms (docs/experiments.md,
   "Actuation delay").
-- ``loss`` [s]: bursts of lost sensor samples, each this long, starting every 2–6 s (uniform) from
-  1 s on: the state estimator gets no sample in a burst and the controller runs on its held
-  estimate (the robot link drops packets: bursts of ~9 ms, a few a minute, in the binary's runs
-  against the bridge). Needs the estimator (``--state est`` or ``robot``).
+- ``loss`` [s]: bursts of lost packets, each this long, starting every 2–6 s (uniform) from 1–5 s
+  on: in a burst the state estimator gets no sample, the controller does not tick and the motors
+  keep its last command (the robot link drops packets: bursts of 9–13 ms, a few a minute, in the
+  binary's runs against the bridge). Needs the estimator (``--state est`` or ``robot``).
 - ``model`` [fraction]: the earlier campaigns' composite, kept as shorthand: ``mass`` and
   ``stiffness`` at the same magnitude.
 
