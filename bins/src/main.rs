@@ -103,7 +103,7 @@ fn summary(
     });
     format!(
         "{{\"ended_by\":\"{}\",\"latency_us\":{{\"n\":{},\"median\":{:.2},\"p99\":{:.2},\"p999\":{:.2},\"max\":{:.2},\"deadline\":{:.0},\"deadline_misses\":{}}},\
-\"packets\":{},\"bad\":{},\"invalid\":{},\"seq_bad\":{},\"estimator_bad\":{},\"controller_ticks\":{},\"qp_fallback\":{},\"clamped\":{},\
+\"packets\":{},\"bad\":{},\"invalid\":{},\"seq_bad\":{},\"estimator_bad\":{},\"estimator_bridged\":{},\"controller_ticks\":{},\"qp_fallback\":{},\"clamped\":{},\
 \"watchdog\":{},\"damping_packets\":{},\"transport_errors\":{},\"link\":{{\"received\":{},\"lost\":{},\"superseded\":{},\"invalid\":{},\"repeated\":{},\"stale\":{}}},\
 \"controller_command_rejections\":{},\"commands\":{{\"accepted\":{},\"rejected\":{},\"stale\":{},\"timeouts\":{},\"rearm_requests\":{},\"damp_requests\":{},\"errors\":{},\"last_rejected\":\"{}\"}},\
 \"last_invalid\":\"{}\",\"bad_fields\":{},\"imu_repaired\":{},\"events\":{},\"final_reason\":\"{}\",\"t\":{:.4},\"log\":{},\"status\":{},\"rt\":{}}}",
@@ -120,6 +120,7 @@ fn summary(
         c.invalid,
         c.seq_bad,
         c.estimator_bad,
+        c.estimator_bridged,
         c.controller_ticks,
         c.qp_fallback,
         c.clamped,

@@ -365,6 +365,9 @@ impl Robot {
                 if !est_ok {
                     self.counters.estimator_bad += 1;
                 }
+                if e.status == EstimatorStatus::BridgedGap {
+                    self.counters.estimator_bridged += 1;
+                }
                 good &= est_ok;
                 self.est = Some(e);
             }

@@ -161,6 +161,21 @@ fn repeated_stale_and_gapped_sequence_numbers() {
 }
 
 #[test]
+fn a_burst_of_lost_packets_is_bridged_by_the_estimator() {
+    // 18 packets lost (9 ms, as the bridge's link drops them at speed): the sample after the gap
+    // is propagated across it, the packet is good and the gait goes on.
+    let mut r = nominal();
+    let t1 = r.robot.time();
+    r.packet_seq(19, |_| {});
+    assert!((r.robot.time() - t1 - 19.0 * 0.0005).abs() < 1e-12);
+    assert_eq!(r.last().estimator, "bridged_gap");
+    assert_eq!(r.mode(), (Mode::Running, None));
+    assert_eq!((r.robot.counters.estimator_bridged, r.robot.counters.estimator_bad, r.robot.counters.bad), (1, 0, 0));
+    r.packet();
+    assert_eq!(r.last().estimator, "ok");
+}
+
+#[test]
 fn silence_beyond_the_watchdog_damps_and_a_long_one_latches_a_restart() {
     let mut r = nominal();
     // 5 ms (the watchdog) of silence sends nothing new; beyond it, damping from the last q̇.

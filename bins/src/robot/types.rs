@@ -57,6 +57,9 @@ pub struct Counters {
     pub seq_bad: u64,
     /// Estimator steps not ok.
     pub estimator_bad: u64,
+    /// Estimator steps that propagated across a gap of lost packets (`EstimatorStatus::BridgedGap`,
+    /// up to `ekf.max_gap`): good, but counted for the operator.
+    pub estimator_bridged: u64,
     /// Controller ticks.
     pub controller_ticks: u64,
     /// Controller ticks whose command was not the QP's.
