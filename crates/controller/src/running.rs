@@ -102,10 +102,20 @@ impl Controller {
         for side in [Side::Left, Side::Right] {
             let i = side.index();
             let obj = if side == Side::Left { index::LEFT_FOOT } else { index::RIGHT_FOOT };
-            let [lift, touch] = out.timing.swing(side);
+            let [lift, mut touch] = out.timing.swing(side);
+            // A late touchdown holding the flight: the spline keeps its planned touchdown and,
+            // past it, descends on to meet the ground.
+            let overdue = out.overdue > 0.0 && side == out.next_impact_side;
+            if overdue {
+                touch -= out.overdue;
+            }
             let target = raibert_footstep(&v_world, k.yaw, &v_des, side, &rs.raibert);
             if let Ok(traj) = SwingTrajectory::from_footstep(lift, touch, &self.liftoff[i], &target, v[0], side, &rs.swing, &rs.raibert) {
-                let s = traj.sample(t);
+                let s = if overdue && rs.swing.descend_when_overdue {
+                    traj.sample_past_touchdown(t, rs.swing.max_overdue_descent)
+                } else {
+                    traj.sample(t)
+                };
                 refs[obj].y = s.position;
                 refs[obj].ydot = s.velocity;
                 refs[obj].yddot = s.acceleration;

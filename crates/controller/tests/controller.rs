@@ -269,3 +269,74 @@ fn the_schedules_footstep_height_is_the_swing_targets() {
     let (_, with) = swing_target_heights(Some(-0.93));
     assert!(with.len() == without.len() && with.iter().all(|z| (z + 0.93).abs() < 1e-12));
 }
+
+/// Each flight tick's (time in the flight, landing foot's swing-target z, its footstep knot z),
+/// with flights held 30 ms past their plan by a touchdown that is never sensed.
+fn overdue_flight_targets(descend: bool) -> Vec<Vec<(f64, f64, f64)>> {
+    use osc::cassie_objectives::index;
+    let text = DEFAULT_SETTINGS.replace("max_flight_extension = 0.0", "max_flight_extension = 0.03");
+    let text = format!("{text}\n[references.swing]\ndescend_when_overdue = {descend}\n");
+    let settings = ControllerSettings::from_toml_str(&text).expect("settings");
+    assert_eq!(settings.references.swing.descend_when_overdue, descend);
+    let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
+    let (q, v) = stand();
+    c.request(fsm::GaitRequest::Run);
+    let mut flights: Vec<Vec<(f64, f64, f64)>> = Vec::new();
+    let (mut last_mode, mut start) = (Mode::LeftStance, 0.0);
+    let mut contacts = None;
+    for k in 0..2500 {
+        let t = k as f64 * 1e-3;
+        let (_, info) = c.step(t, &q, &v, Command::default(), contacts);
+        // Standing sees both feet down; running, only the stance foot: no landing is sensed.
+        contacts = Some(match info.activity {
+            Activity::Running => [info.mode == Mode::LeftStance, info.mode == Mode::RightStance],
+            _ => [true, true],
+        });
+        if info.activity != Activity::Running {
+            continue;
+        }
+        let landing = match info.mode {
+            Mode::LeftFlight => 1,
+            Mode::RightFlight => 0,
+            _ => {
+                last_mode = info.mode;
+                continue;
+            }
+        };
+        if info.mode != last_mode {
+            flights.push(Vec::new());
+            start = t;
+        }
+        last_mode = info.mode;
+        let obj = if landing == 0 { index::LEFT_FOOT } else { index::RIGHT_FOOT };
+        let footstep = c.record().swing[landing].expect("the landing foot swings").knots()[2].z;
+        flights.last_mut().expect("a flight").push((t - start, c.references()[obj].y.z, footstep));
+    }
+    flights
+}
+
+#[test]
+fn an_overdue_landing_foot_descends_past_its_footstep_and_stops_without_the_setting() {
+    let on = overdue_flight_targets(true);
+    let off = overdue_flight_targets(false);
+    // The ramped first flights and then the schedule's 0.10 s, each held 30 ms past it.
+    assert!(on.len() >= 4 && on.len() == off.len(), "{} flights, {}", on.len(), off.len());
+    let last = on.len() - 1; // the last flight may be cut off by the end of the run
+    for (f, (a, b)) in on.iter().zip(&off).enumerate().take(last) {
+        let planned = a.len() as f64 * 1e-3 - 0.03;
+        assert!((a.len() as i64 - b.len() as i64).abs() <= 1, "flight {f}: the same clock with and without");
+        let overdue: Vec<_> = a.iter().filter(|(s, ..)| *s > planned + 2e-3).collect();
+        assert!(overdue.len() >= 25, "flight {f}: held {} ticks past its plan of {planned:.3} s", overdue.len());
+        // With the setting: below the footstep and still going down, at most 5 cm below it.
+        for w in overdue.windows(2) {
+            let (&&(_, z0, knot), &&(_, z1, _)) = (&w[0], &w[1]);
+            assert!(z0 < knot - 1e-4 && z0 >= knot - 0.05 - 1e-9, "flight {f}: {z0} against the footstep {knot}");
+            assert!(z1 <= z0 + 1e-12, "flight {f}: the target rose from {z0} to {z1}");
+        }
+        assert!(overdue.last().is_some_and(|(_, z, knot)| *z < knot - 0.02), "flight {f}: it went on down");
+        // Without it: held at the footstep.
+        for (s, z, knot) in b.iter().filter(|(s, ..)| *s > planned + 2e-3) {
+            assert!((z - knot).abs() < 1e-12, "flight {f} at {s:.3} s: {z} against the footstep {knot}");
+        }
+    }
+}

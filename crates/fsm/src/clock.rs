@@ -110,6 +110,10 @@ pub struct FsmOutput {
     pub next_impact_side: Side,
     /// Blend around the nearest nominal impact (last or next).
     pub blend: ImpactBlend,
+    /// How long (s, ≥ 0) a late touchdown has held the current flight past its planned end
+    /// (`touchdown.max_flight_extension`); 0 otherwise. The landing foot's swing then ends at
+    /// `next_impact_time − overdue`, its planned touchdown.
+    pub overdue: f64,
 }
 
 /// Time-based running gait clock, LS → LF → RS → RF (paper Table I timing; controller-spec §1.2).
@@ -234,7 +238,10 @@ impl Fsm {
         }
         self.last_t = t;
         let (mode, starts) = if self.settings.event_driven() { self.advance_variable(t, input) } else { self.fixed_schedule(t) };
-        let out = self.output(t, mode, &starts);
+        let mut out = self.output(t, mode, &starts);
+        if self.settings.event_driven() && !mode.is_stance() {
+            out.overdue = (t - (self.starts[0] + self.planned)).max(0.0);
+        }
         self.last = Some(out);
         Ok(out)
     }
@@ -429,6 +436,7 @@ impl Fsm {
                 impact_time: blend_impact.0,
                 side: blend_impact.1,
             },
+            overdue: 0.0,
         }
     }
 }

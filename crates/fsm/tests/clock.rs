@@ -307,6 +307,18 @@ fn late_touchdown_extends_flight_within_the_bound() {
         }
     }
     assert!((start.unwrap() - 0.412).abs() < 1e-9, "{start:?}");
+    // While held, `overdue` is the time past the planned touchdown; the swing's planned end
+    // (next impact − overdue) stays at 0.40 s.
+    let mut fsm = clock(GaitSettings { touchdown: td, ..GaitSettings::default() });
+    for k in 0..=411 {
+        let t = k as f64 * dt;
+        let out = fsm.update(t, &contact(t < 0.3, false)).unwrap();
+        let want = if t > 0.4 + 1e-9 { t - 0.4 } else { 0.0 };
+        assert!((out.overdue - want).abs() < 1e-9, "t = {t}: overdue {}", out.overdue);
+        if out.mode == Mode::LeftFlight {
+            assert!((out.timing.right[1] - out.overdue - 0.4).abs() < 1e-9, "t = {t}: {out:?}");
+        }
+    }
     // Never touching: the flight ends at the bound, 30 ms late.
     let mut fsm = clock(GaitSettings { touchdown: td, ..GaitSettings::default() });
     let mut start = None;

@@ -164,6 +164,34 @@ fn swing_is_clamped_outside_and_rejects_bad_input() {
 }
 
 #[test]
+fn an_overdue_swing_descends_at_its_touchdown_velocity_within_the_bound() {
+    for end in [SwingEndCondition::NotAKnot, SwingEndCondition::Natural] {
+        let traj = swing(end);
+        let y2 = traj.knots()[2];
+        // The end velocity is the one-sided finite difference of the spline at t2.
+        let h = 1e-6;
+        let fd = (traj.sample(1.5 - 1e-9).position - traj.sample(1.5 - h).position) / (h - 1e-9);
+        assert!(close3(&traj.end_velocity(), &fd, 1e-5), "{end:?}: {} vs {fd}", traj.end_velocity());
+        let vz = traj.end_velocity().z;
+        assert!(vz < -0.5, "the swing comes down at touchdown: {vz}");
+        // Before t2 it is the spline itself; 10 ms past it, 10 ms further down at vz.
+        assert_eq!(traj.sample_past_touchdown(1.3, 0.05), traj.sample(1.3));
+        let s = traj.sample_past_touchdown(1.51, 0.05);
+        assert!(close3(&s.position, &Vector3::new(y2.x, y2.y, y2.z + 0.01 * vz), 1e-12));
+        assert_eq!(s.velocity, Vector3::new(0.0, 0.0, vz));
+        // Position continuous at t2; held 0.05 m below the footstep once that far down.
+        assert!(close3(&traj.sample_past_touchdown(1.5 + 1e-9, 0.05).position, &y2, 1e-8));
+        let deep = traj.sample_past_touchdown(2.0, 0.05);
+        assert!(close3(&deep.position, &Vector3::new(y2.x, y2.y, y2.z - 0.05), 1e-12));
+        assert_eq!(deep.velocity, Vector3::zeros());
+    }
+    let bad = SwingSettings { max_overdue_descent: -0.01, ..SwingSettings::default() };
+    assert!(matches!(bad.validate(), Err(FsmError::InvalidSetting { field: "swing.max_overdue_descent", .. })));
+    let bad = SwingSettings { max_overdue_descent: 0.5, ..SwingSettings::default() };
+    assert!(bad.validate().is_err());
+}
+
+#[test]
 fn swing_mid_knot_and_target_are_clamped() {
     let traj = SwingTrajectory::from_footstep(
         0.0,

@@ -37,6 +37,13 @@ pub struct SwingSettings {
     pub lift_scale_limits: [f64; 2],
     /// End conditions. Default [`SwingEndCondition::NotAKnot`].
     pub end_condition: SwingEndCondition,
+    /// While a late touchdown holds the flight past the planned touchdown
+    /// (`gait.touchdown.max_flight_extension`), the target keeps descending at the spline's
+    /// touchdown vertical velocity ([`SwingTrajectory::sample_past_touchdown`]) instead of
+    /// stopping at the footstep. Default true.
+    pub descend_when_overdue: bool,
+    /// The largest descent below the footstep while overdue (m, ≥ 0). Default 0.05.
+    pub max_overdue_descent: f64,
 }
 
 impl Default for SwingSettings {
@@ -48,13 +55,15 @@ impl Default for SwingSettings {
             lift_speed_scale: 2.5,
             lift_scale_limits: [1.0, 1.4],
             end_condition: SwingEndCondition::NotAKnot,
+            descend_when_overdue: true,
+            max_overdue_descent: 0.05,
         }
     }
 }
 
 impl SwingSettings {
     /// Check: mid time fraction in (0, 1), progress finite, height ≥ 0, speed scale > 0,
-    /// limits an interval.
+    /// limits an interval, overdue descent in [0, 0.3] m.
     ///
     /// # Errors
     /// [`FsmError::InvalidSetting`] naming the first bad field.
@@ -66,6 +75,10 @@ impl SwingSettings {
         finite(self.mid_progress, "swing.mid_progress")?;
         non_negative(self.mid_height, "swing.mid_height")?;
         crate::error::positive(self.lift_speed_scale, "swing.lift_speed_scale")?;
+        non_negative(self.max_overdue_descent, "swing.max_overdue_descent")?;
+        if self.max_overdue_descent > 0.3 {
+            return Err(FsmError::InvalidSetting { field: "swing.max_overdue_descent", reason: "must be <= 0.3 m" });
+        }
         interval(self.lift_scale_limits, "swing.lift_scale_limits")
     }
 }
@@ -200,5 +213,37 @@ impl SwingTrajectory {
             velocity: b + m0 * s + d * (3.0 * s * s),
             acceleration: m0 + d * (6.0 * s),
         }
+    }
+
+    /// Like [`SwingTrajectory::sample`], but past the touchdown time t2 the target keeps moving
+    /// down at the spline's vertical velocity at t2 (m/s, if it is downward), for at most
+    /// `max_descent` (m) below the footstep Y2; x and y stay at Y2. For a touchdown that is late:
+    /// the foot goes on to meet the ground instead of stopping above it.
+    #[must_use]
+    pub fn sample_past_touchdown(&self, t: f64, max_descent: f64) -> SwingSample {
+        let t2 = self.times[2];
+        if t.is_nan() || t <= t2 {
+            return self.sample(t);
+        }
+        let vz = self.end_velocity().z.min(0.0);
+        let mut position = self.knots[2];
+        let mut velocity = Vector3::zeros();
+        let drop = -vz * (t - t2);
+        if drop < max_descent {
+            position.z += vz * (t - t2);
+            velocity.z = vz;
+        } else {
+            position.z -= max_descent.max(0.0);
+        }
+        SwingSample { position, velocity, acceleration: Vector3::zeros() }
+    }
+
+    /// The spline's velocity at touchdown t2 (m/s, yaw frame): the end slope of its last piece.
+    #[must_use]
+    pub fn end_velocity(&self) -> Vector3<f64> {
+        let h = self.times[2] - self.times[1];
+        let (m0, m1) = (self.second[1], self.second[2]);
+        let b = (self.knots[2] - self.knots[1]) / h - (m0 * 2.0 + m1) * (h / 6.0);
+        b + m0 * h + (m1 - m0) * (0.5 * h)
     }
 }
