@@ -97,7 +97,6 @@ pub struct Controller {
     t_last: f64,
     contact_last: [bool; 2],
     touchdown_detected: [f64; 2],
-    stance_ground: f64,
     /// Integral of the (sagittal, lateral) speed error in the yaw frame, times the gain (m/s).
     speed_correction: Vector2<f64>,
     /// Settling: the other foot (minus pelvis, yaw frame) and the time when settling began.
@@ -226,7 +225,6 @@ impl Controller {
             t_last: 0.0,
             contact_last: [true; 2],
             touchdown_detected: [f64::NEG_INFINITY; 2],
-            stance_ground: f64::NAN,
             speed_correction: Vector2::zeros(),
             settle_from: Vector3::zeros(),
             settle_t0: 0.0,
@@ -452,7 +450,6 @@ impl Controller {
         self.t_start = None;
         self.latched = [false; 2];
         self.touchdown_detected = [f64::NEG_INFINITY; 2];
-        self.stance_ground = f64::NAN;
         self.speed_correction = Vector2::zeros();
         self.stand_from = Vector3::repeat(f64::NAN);
         self.stand_yaw = f64::NAN;

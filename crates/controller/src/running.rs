@@ -39,20 +39,6 @@ impl Controller {
             contact: contacts,
         };
         let out = self.fsm.update(t, &gait_in).ok()?;
-        if let Some(side) = out.mode.stance_side()
-            && out.phase >= 0.5
-        {
-            let c = &self.cassie.contacts[side.index()];
-            self.stance_ground = 0.5
-                * (dynamics::point_position(&self.data, c[0].body, &c[0].point).z
-                    + dynamics::point_position(&self.data, c[1].body, &c[1].point).z);
-        }
-        let mut soles = [0.0; 2];
-        for (i, c) in self.cassie.contacts.iter().enumerate() {
-            soles[i] = 0.5
-                * (dynamics::point_position(&self.data, c[0].body, &c[0].point).z
-                    + dynamics::point_position(&self.data, c[1].body, &c[1].point).z);
-        }
 
         // Latch each foot's position relative to the pelvis during its own stance.
         for side in [Side::Left, Side::Right] {
@@ -123,12 +109,7 @@ impl Controller {
             if overdue {
                 touch -= out.overdue;
             }
-            let mut target = raibert_footstep(&v_world, k.yaw, &v_des, side, &rs.raibert);
-            if let Some(depth) = comp.footstep_ground_depth
-                && self.stance_ground.is_finite()
-            {
-                target.z = (self.stance_ground - depth + (k.feet[i].z - soles[i]) - k.p_pelvis.z).clamp(-1.2, -0.5);
-            }
+            let target = raibert_footstep(&v_world, k.yaw, &v_des, side, &rs.raibert);
             if let Ok(traj) = SwingTrajectory::from_footstep(lift, touch, &self.liftoff[i], &target, v[0], side, &rs.swing, &rs.raibert) {
                 let s = if overdue && rs.swing.descend_when_overdue {
                     traj.sample_past_touchdown(t, rs.swing.max_overdue_descent)

@@ -67,9 +67,6 @@ pub struct CompositionSettings {
     /// predicted τ ahead, q ⊕ (v + ½ v̇ τ) τ and v + v̇ τ, with v̇ the previous tick's QP
     /// accelerations (zero after a tick without a usable QP). 0 = off. Default 0.
     pub delay_compensation: f64,
-    /// Experiment (reverted): ground-referenced footstep height (m): the swing foot's touchdown
-    /// target puts its contact points this far below the ground under the last stance foot.
-    pub footstep_ground_depth: Option<f64>,
 }
 
 impl Default for CompositionSettings {
@@ -85,7 +82,6 @@ impl Default for CompositionSettings {
             speed_integral_limit: 1.0,
             speed_integral_ramp_fraction: 0.1,
             delay_compensation: 0.0,
-            footstep_ground_depth: None,
         }
     }
 }
