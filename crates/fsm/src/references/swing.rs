@@ -201,13 +201,17 @@ impl SwingTrajectory {
             return SwingSample { position, velocity: Vector3::zeros(), acceleration: Vector3::zeros() };
         }
         let k = usize::from(t >= t1);
+        self.piece(k, t - self.times[k])
+    }
+
+    /// Piece `k` (0: [t0, t1], 1: [t1, t2]) evaluated `s` s after its start:
+    /// S(s) = y0 + b s + m0/2 s² + (m1 − m0)/(6h) s³.
+    fn piece(&self, k: usize, s: f64) -> SwingSample {
         let h = self.times[k + 1] - self.times[k];
         let (y0, y1) = (self.knots[k], self.knots[k + 1]);
         let (m0, m1) = (self.second[k], self.second[k + 1]);
-        // S(s) = y0 + b s + m0/2 s² + (m1 − m0)/(6h) s³, s = t − t_k.
         let b = (y1 - y0) / h - (m0 * 2.0 + m1) * (h / 6.0);
         let d = (m1 - m0) / (6.0 * h);
-        let s = t - self.times[k];
         SwingSample {
             position: y0 + b * s + m0 * (0.5 * s * s) + d * (s * s * s),
             velocity: b + m0 * s + d * (3.0 * s * s),
@@ -226,24 +230,17 @@ impl SwingTrajectory {
             return self.sample(t);
         }
         let vz = self.end_velocity().z.min(0.0);
-        let mut position = self.knots[2];
-        let mut velocity = Vector3::zeros();
+        let max_descent = max_descent.max(0.0);
         let drop = -vz * (t - t2);
-        if drop < max_descent {
-            position.z += vz * (t - t2);
-            velocity.z = vz;
-        } else {
-            position.z -= max_descent.max(0.0);
-        }
+        let mut position = self.knots[2];
+        position.z -= drop.min(max_descent);
+        let velocity = if drop < max_descent { Vector3::new(0.0, 0.0, vz) } else { Vector3::zeros() };
         SwingSample { position, velocity, acceleration: Vector3::zeros() }
     }
 
     /// The spline's velocity at touchdown t2 (m/s, yaw frame): the end slope of its last piece.
     #[must_use]
     pub fn end_velocity(&self) -> Vector3<f64> {
-        let h = self.times[2] - self.times[1];
-        let (m0, m1) = (self.second[1], self.second[2]);
-        let b = (self.knots[2] - self.knots[1]) / h - (m0 * 2.0 + m1) * (h / 6.0);
-        b + m0 * h + (m1 - m0) * (0.5 * h)
+        self.piece(1, self.times[2] - self.times[1]).velocity
     }
 }
