@@ -13,7 +13,9 @@ import json
 
 import numpy as np
 
-from cassie_control.estimation import EstimatorObserver
+from pathlib import Path
+
+from cassie_control.estimation import MUJOCO_SETTINGS, EstimatorObserver
 from cassie_control.sim import simulate
 
 
@@ -23,8 +25,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=100.0)
     ap.add_argument("--seed", type=int, default=1, help="the sensor noise's seed")
     ap.add_argument("--window", type=float, default=10.0, help="window length (s)")
+    ap.add_argument("--estimator-settings", type=Path, help="estimator TOML (default config/estimator.toml)")
     args = ap.parse_args(argv)
-    obs = EstimatorObserver(noise=True, seed=args.seed, feed_contacts=True, record=True)
+    settings = args.estimator_settings.read_text() if args.estimator_settings else MUJOCO_SETTINGS
+    obs = EstimatorObserver(noise=True, seed=args.seed, feed_contacts=True, record=True, settings_toml=settings)
     res = simulate(duration=args.duration, speed=args.speed, observer=obs)
     s = obs.series()
     t, q_true, q_est = s["t"], s["q_true"], s["q_est"]

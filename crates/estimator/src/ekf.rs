@@ -3,13 +3,18 @@
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
 use crate::error::{DtFault, EkfStatus, ImuFault, PoseFault};
+use crate::lie::skew;
 use crate::propagate::{NoiseVariances, propagate_covariance};
-use crate::state::{ACCEL_BIAS, Covariance, GYRO_BIAS, ImuState, POS, ROT, VEL};
+use crate::state::{ACCEL_BIAS, CONTACT, Covariance, GYRO_BIAS, ImuState, MAX_CONTACTS, POS, ROT, VEL};
 use crate::{EkfSettings, EstimatorError};
 
 /// Contact-aided right-invariant EKF on SE_{2+K}(3) × R⁶ (Hartley et al. 2020), K ≤ 2.
 ///
 /// All storage is fixed-size: after [`Iekf::new`] no method allocates.
+///
+/// The state is kept in a frame translated from the world by [`Iekf::origin`] (see
+/// `EkfSettings::recenter_distance`); [`Iekf::state`], [`Iekf::covariance`] and the outputs are
+/// in the world frame, [`Iekf::local_state`] and [`Iekf::local_covariance`] in the filter's.
 #[derive(Clone, Debug)]
 pub struct Iekf {
     pub(crate) settings: EkfSettings,
@@ -19,10 +24,46 @@ pub struct Iekf {
     pub(crate) imu_in_pelvis: Vector3<f64>,
     /// Rotation pelvis ← IMU.
     pub(crate) imu_rot_in_pelvis: Matrix3<f64>,
+    /// State in the filter's frame: world positions minus `origin`.
     pub(crate) state: ImuState,
+    /// Error covariance in the filter's frame.
     pub(crate) cov: Covariance,
+    /// World position of the filter frame's origin (m; horizontal, z = 0).
+    pub(crate) origin: Vector3<f64>,
     /// Last accepted gyro sample (rad/s, IMU frame), for the output's angular velocity.
     pub(crate) last_gyro: Vector3<f64>,
+}
+
+/// The covariance of the right-invariant error after the frame's origin moves by `c` (positions
+/// become p − c): ξ_p' = ξ_p − [c]× ξ_R and the same for each active contact, all else unchanged
+/// (ξ' = Ad_G ξ for the translation G, exact). P' = T P Tᵀ with T = I − [c]× in the (position,
+/// rotation) and (active contact, rotation) blocks; applied by 3-row and 3-column blocks.
+pub(crate) fn translate_covariance(p: &Covariance, active: &[bool; MAX_CONTACTS], c: &Vector3<f64>) -> Covariance {
+    let cx = skew(c);
+    let mut out = *p;
+    let rot_rows = p.fixed_rows::<3>(ROT).into_owned();
+    let mut rows = |start: usize| {
+        let r = out.fixed_rows::<3>(start) - cx * rot_rows;
+        out.fixed_rows_mut::<3>(start).copy_from(&r);
+    };
+    rows(POS);
+    for i in 0..MAX_CONTACTS {
+        if active[i] {
+            rows(CONTACT[i]);
+        }
+    }
+    let rot_cols = out.fixed_columns::<3>(ROT).into_owned();
+    let mut cols = |start: usize| {
+        let c = out.fixed_columns::<3>(start) - rot_cols * cx.transpose();
+        out.fixed_columns_mut::<3>(start).copy_from(&c);
+    };
+    cols(POS);
+    for i in 0..MAX_CONTACTS {
+        if active[i] {
+            cols(CONTACT[i]);
+        }
+    }
+    (out + out.transpose()) * 0.5
 }
 
 /// Build a unit quaternion from (w, x, y, z), rejecting non-finite or non-unit input.
@@ -62,6 +103,7 @@ impl Iekf {
             imu_rot_in_pelvis: q_pi.to_rotation_matrix().into_inner(),
             state,
             cov: Covariance::zeros(),
+            origin: Vector3::zeros(),
             last_gyro: Vector3::zeros(),
         };
         ekf.cov = ekf.initial_covariance();
@@ -83,8 +125,10 @@ impl Iekf {
     }
 
     /// Re-initialise at a known IMU pose: orientation (w, x, y, z) world ← IMU, position and
-    /// velocity in world (m, m/s). Contacts are dropped, biases kept, P reset to P0.
-    /// A non-finite or non-unit input is rejected and leaves the filter unchanged.
+    /// velocity in world (m, m/s). Contacts are dropped, biases kept, P reset to P0 (with
+    /// `recenter_distance` > 0, in a frame whose origin is under the IMU: the prior's rotation
+    /// error turns about the robot). A non-finite or non-unit input is rejected and leaves the
+    /// filter unchanged.
     pub fn reset(&mut self, orientation_wxyz: [f64; 4], position: Vector3<f64>, velocity: Vector3<f64>) -> EkfStatus {
         let q = match unit_quaternion_wxyz(orientation_wxyz) {
             Ok(q) => q,
@@ -98,11 +142,16 @@ impl Iekf {
         st.accel_bias = self.state.accel_bias;
         self.state = st;
         self.cov = self.initial_covariance();
+        self.origin = Vector3::zeros();
+        if self.settings.recenter_distance > 0.0 {
+            self.shift_origin(&Vector3::new(position.x, position.y, 0.0));
+        }
         EkfStatus::Ok
     }
 
-    /// Replace the whole state and covariance (for tests, tools and warm starts). Rows/columns of
-    /// inactive contacts in `cov` are zeroed. Rejects non-finite input.
+    /// Replace the whole state and covariance, both in the world frame (for tests, tools and warm
+    /// starts); the filter's frame is reset to the world's. Rows/columns of inactive contacts in
+    /// `cov` are zeroed. Rejects non-finite input.
     pub fn set_state(&mut self, state: ImuState, cov: Covariance) -> EkfStatus {
         if !state.is_finite() || !cov.iter().all(|x| x.is_finite()) {
             return EkfStatus::RejectedPose(PoseFault::NonFinite);
@@ -111,6 +160,7 @@ impl Iekf {
         st.set_orientation(state.orientation);
         self.state = st;
         self.cov = cov;
+        self.origin = Vector3::zeros();
         for i in 0..crate::MAX_CONTACTS {
             if !st.active[i] {
                 self.state.contacts[i] = Vector3::zeros();
@@ -169,17 +219,64 @@ impl Iekf {
         self.state = next;
         self.cov = cov;
         self.last_gyro = *gyro;
+        let d = self.settings.recenter_distance;
+        if d > 0.0 && self.state.position.xy().norm_squared() > d * d {
+            self.recenter();
+        }
         EkfStatus::Ok
     }
 
-    /// The current estimate.
-    pub fn state(&self) -> &ImuState {
+    /// Move the filter's frame origin to the point under the IMU (horizontal only): positions and
+    /// active contacts shift by −c, the covariance by [`translate_covariance`], the origin by +c.
+    /// The estimate in the world frame is unchanged; what changes is which point the rotation
+    /// error turns about, which the flat-ground prior's truncated update and the covariance's
+    /// conditioning depend on. Called by [`Iekf::propagate`] past `recenter_distance`.
+    pub fn recenter(&mut self) {
+        let c = Vector3::new(self.state.position.x, self.state.position.y, 0.0);
+        self.shift_origin(&c);
+    }
+
+    fn shift_origin(&mut self, c: &Vector3<f64>) {
+        self.cov = translate_covariance(&self.cov, &self.state.active, c);
+        self.state.position -= c;
+        for i in 0..MAX_CONTACTS {
+            if self.state.active[i] {
+                self.state.contacts[i] -= c;
+            }
+        }
+        self.origin += c;
+    }
+
+    /// The current estimate in the world frame.
+    pub fn state(&self) -> ImuState {
+        let mut x = self.state;
+        x.position += self.origin;
+        for i in 0..MAX_CONTACTS {
+            if x.active[i] {
+                x.contacts[i] += self.origin;
+            }
+        }
+        x
+    }
+
+    /// The estimate in the filter's frame (world positions minus [`Iekf::origin`]).
+    pub fn local_state(&self) -> &ImuState {
         &self.state
     }
 
-    /// The error-state covariance (21×21, order of [`crate::state`]); inactive contacts' rows and
-    /// columns are zero.
-    pub fn covariance(&self) -> &Covariance {
+    /// World position of the filter frame's origin (m; z = 0).
+    pub fn origin(&self) -> Vector3<f64> {
+        self.origin
+    }
+
+    /// The error-state covariance in the world frame (21×21, order of [`crate::state`]; the
+    /// right-invariant error of [`Iekf::state`]); inactive contacts' rows and columns are zero.
+    pub fn covariance(&self) -> Covariance {
+        translate_covariance(&self.cov, &self.state.active, &(-self.origin))
+    }
+
+    /// The error-state covariance in the filter's frame (of [`Iekf::local_state`]).
+    pub fn local_covariance(&self) -> &Covariance {
         &self.cov
     }
 

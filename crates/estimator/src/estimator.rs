@@ -386,13 +386,13 @@ impl StateEstimator {
         &self.output
     }
 
-    /// The filter's error-state covariance (21×21, order of [`crate::state`]).
-    pub fn covariance(&self) -> &Covariance {
+    /// The filter's error-state covariance (21×21, order of [`crate::state`]), world frame.
+    pub fn covariance(&self) -> Covariance {
         self.ekf.covariance()
     }
 
-    /// The filter's IMU state (pose, velocity, contacts, biases).
-    pub fn imu_state(&self) -> &ImuState {
+    /// The filter's IMU state (pose, velocity, contacts, biases), world frame.
+    pub fn imu_state(&self) -> ImuState {
         self.ekf.state()
     }
 

@@ -63,7 +63,7 @@ impl Iekf {
         let w_world = x.rotation * w_imu;
         let q_pi = UnitQuaternion::from_matrix(&self.imu_rot_in_pelvis);
         PelvisState {
-            position: x.position - lever,
+            position: x.position + self.origin - lever,
             orientation: x.orientation * q_pi.inverse(),
             linear_velocity: x.velocity + w_world.cross(&(-lever)),
             angular_velocity: self.imu_rot_in_pelvis * w_imu,

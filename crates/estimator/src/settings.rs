@@ -101,6 +101,14 @@ pub struct EkfSettings {
     pub ground_height_std: f64,
     /// World height of the rear contact point when the foot is on the ground (m). Default 0.
     pub ground_height: f64,
+    /// The filter keeps its state in a frame whose origin follows the robot (m, horizontal; 0 =
+    /// a fixed frame at the world origin): when the IMU is this far from the frame's origin, the
+    /// origin moves under it, the covariance transformed exactly (see [`crate::Iekf::recenter`]).
+    /// Far from the origin the rotation error's lever on position grows with the distance
+    /// walked, and the flat-ground prior (whose rotation column is left out) lets the height
+    /// drift: 35 mm RMS after 237 m at 2.5 m/s with a fixed frame (docs/experiments.md,
+    /// "Estimator height drift"). Outputs are in the world frame either way. Default 1.
+    pub recenter_distance: f64,
     /// Contact detection.
     pub contact: ContactSettings,
 }
@@ -129,6 +137,7 @@ impl Default for EkfSettings {
             output_bias_corrected_gyro: true,
             ground_height_std: 0.0,
             ground_height: 0.0,
+            recenter_distance: 1.0,
             contact: ContactSettings::default(),
         }
     }
@@ -175,6 +184,7 @@ impl EkfSettings {
         check(pos(self.max_contact_distance), "max_contact_distance", "must be finite and > 0")?;
         check(nonneg(self.ground_height_std), "ground_height_std", "must be finite and >= 0 (0 = off)")?;
         check(self.ground_height.is_finite(), "ground_height", "must be finite")?;
+        check(nonneg(self.recenter_distance), "recenter_distance", "must be finite and >= 0 (0 = off)")?;
         check(self.imu_position_in_pelvis.iter().all(|x| x.is_finite()), "imu_position_in_pelvis", "must be finite")?;
         let q = &self.imu_rotation_in_pelvis;
         let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();

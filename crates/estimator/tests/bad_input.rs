@@ -94,7 +94,7 @@ fn rejected_reset_leaves_state_bit_identical() {
     assert_eq!(ekf.reset([h, 0.0, 0.0, h], p, v), EkfStatus::Ok);
     assert_eq!(ekf.state().position, p);
     assert_eq!(ekf.contact_flags(), [false, false]);
-    assert_eq!(*ekf.covariance(), ekf.initial_covariance());
+    assert_eq!(ekf.covariance(), ekf.initial_covariance());
 }
 
 /// Long random abuse: a mix of valid and invalid inputs never puts a NaN in the state.

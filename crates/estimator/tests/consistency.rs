@@ -77,7 +77,7 @@ fn run(seed: u64, s: &EkfSettings) -> [f64; CHECKS.len()] {
         });
         assert_eq!(ekf.correct(&feet_m), EkfStatus::Ok);
         if let Some(j) = CHECKS.iter().position(|&c| c == k) {
-            out[j] = nees(&ekf.state().error_to(&truth), ekf.covariance());
+            out[j] = nees(&ekf.state().error_to(&truth), &ekf.covariance());
         }
     }
     out

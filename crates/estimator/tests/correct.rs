@@ -68,7 +68,7 @@ fn joseph_update_matches_dense_textbook() {
     let k = &pd * h.transpose() * s.try_inverse().unwrap();
     let ikh = DMatrix::<f64>::identity(21, 21) - &k * &h;
     let p_exp = &ikh * &pd * ikh.transpose() + &k * &n * k.transpose();
-    let got = dense(ekf.covariance());
+    let got = dense(&ekf.covariance());
     assert!((&got - &p_exp).amax() < 1e-14, "{}", (&got - &p_exp).amax());
     let delta = ErrorVector::from_column_slice((&k * &z).as_slice());
     let mut x_exp = x;
@@ -89,12 +89,12 @@ fn touchdown_augments_contact() {
     let mut x = sample_state(0.7);
     x.active = [false, false];
     assert_eq!(ekf.set_state(x, sample_covariance(0.3)), EkfStatus::Ok);
-    let p_before = *ekf.covariance();
+    let p_before = ekf.covariance();
     let rel = Vector3::new(0.05, 0.12, -0.88);
     let foot = ContactMeasurement { in_contact: true, p_rel: rel, cov: meas_cov() };
     assert_eq!(ekf.correct(&[ContactMeasurement::NONE, foot]), EkfStatus::Ok);
     assert_eq!(ekf.contact_flags(), [false, true]);
-    let st = *ekf.state();
+    let st = ekf.state();
     assert!((st.contacts[1] - (x.position + x.rotation * rel)).amax() < 1e-15);
     assert_eq!((st.position, st.rotation, st.velocity), (x.position, x.rotation, x.velocity));
     let p = ekf.covariance();
@@ -108,7 +108,7 @@ fn touchdown_augments_contact() {
         }
     }
     assert_eq!(p.fixed_rows::<3>(CONTACT[0]).amax(), 0.0);
-    assert_eq!(*p, p.transpose());
+    assert_eq!(p, p.transpose());
 }
 
 /// Liftoff marginalises the contact: its rows/columns become zero and every other entry of P
@@ -118,7 +118,7 @@ fn liftoff_removes_contact_and_keeps_other_blocks() {
     let mut ekf = Iekf::new(EkfSettings::default()).unwrap();
     let x = sample_state(-0.4);
     assert_eq!(ekf.set_state(x, sample_covariance(1.3)), EkfStatus::Ok);
-    let p_before = *ekf.covariance();
+    let p_before = ekf.covariance();
     // Foot 0 lifts off, foot 1 is not in contact either: no update, only marginalisation.
     assert_eq!(ekf.correct(&[ContactMeasurement::NONE; 2]), EkfStatus::Ok);
     assert_eq!(ekf.contact_flags(), [false, false]);
@@ -163,7 +163,7 @@ fn ground_prior_on_touchdown_matches_dense_scalar_update() {
     let mut off = Iekf::new(EkfSettings::default()).unwrap();
     assert_eq!(off.set_state(x, sample_covariance(0.3)), EkfStatus::Ok);
     assert_eq!(off.correct(&[ContactMeasurement::NONE, foot]), EkfStatus::Ok);
-    let (xa, pa) = (*off.state(), *off.covariance());
+    let (xa, pa) = (off.state(), off.covariance());
     assert!((xa.contacts[1] - (x.position + x.rotation * rel)).amax() < 1e-15, "off: plain augmentation");
     let mut h = DVector::<f64>::zeros(21);
     for j in 0..21 {
@@ -193,7 +193,7 @@ fn ground_prior_on_touchdown_matches_dense_scalar_update() {
     let mut ekf = Iekf::new(on).unwrap();
     assert_eq!(ekf.set_state(x, sample_covariance(0.3)), EkfStatus::Ok);
     assert_eq!(ekf.correct(&[ContactMeasurement::NONE, foot]), EkfStatus::Ok);
-    let (xg, pg) = (*ekf.state(), *ekf.covariance());
+    let (xg, pg) = (ekf.state(), ekf.covariance());
     assert!((xg.contacts[1] - x_ref.contacts[1]).amax() < 1e-9);
     assert!((xg.position - x_ref.position).amax() < 1e-9 && (xg.rotation - xa.rotation).amax() < 1e-14, "rotation untouched");
     assert!((dense(&pg) - p_ref).amax() < 1e-9 * p.amax().max(1.0));
@@ -203,7 +203,7 @@ fn ground_prior_on_touchdown_matches_dense_scalar_update() {
     assert!((xg.contacts[1].z - height).abs() < (xa.contacts[1].z - height).abs());
     assert!(pg[(cz, cz)] < pa[(cz, cz)]);
     // A contact already in the state is not measured again (only touchdowns are).
-    let before = (*ekf.state(), *ekf.covariance());
+    let before = (ekf.state(), ekf.covariance());
     let mut again = ekf.clone();
     let mut plain = Iekf::new(EkfSettings::default()).unwrap();
     assert_eq!(plain.set_state(before.0, before.1), EkfStatus::Ok);
