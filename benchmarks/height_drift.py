@@ -4,6 +4,7 @@ then per time window the distance from the start and the height error (estimate 
 RMS and max, in mm.
 
     .venv/bin/python benchmarks/height_drift.py --speed 2.5 --duration 100
+    .venv/bin/python benchmarks/height_drift.py --speed 0 --stand 10 --duration 10 --window 1
 """
 
 from __future__ import annotations
@@ -25,11 +26,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=100.0)
     ap.add_argument("--seed", type=int, default=1, help="the sensor noise's seed")
     ap.add_argument("--window", type=float, default=10.0, help="window length (s)")
+    ap.add_argument("--stand", type=float, default=1.0, help="standing time before the command (s); "
+                    "a value >= --duration stands the whole run")
     ap.add_argument("--estimator-settings", type=Path, help="estimator TOML (default config/estimator.toml)")
     args = ap.parse_args(argv)
     settings = args.estimator_settings.read_text() if args.estimator_settings else MUJOCO_SETTINGS
     obs = EstimatorObserver(noise=True, seed=args.seed, feed_contacts=True, record=True, settings_toml=settings)
-    res = simulate(duration=args.duration, speed=args.speed, observer=obs)
+    res = simulate(duration=args.duration, speed=args.speed, observer=obs, stand=args.stand)
     s = obs.series()
     t, q_true, q_est = s["t"], s["q_true"], s["q_est"]
     dz = 1e3 * (q_est[:, 2] - q_true[:, 2])

@@ -29,11 +29,20 @@ pub struct EstimatorSettings {
     /// early (a sensed touchdown ends the flight), so this one can sit much nearer the swing
     /// deflections. Default: `ekf.contact`'s defaults (the authors' thresholds).
     pub touchdown: ContactSettings,
+    /// Double support held (samples; 0 = off, the default): once the touchdown detector has
+    /// sensed both feet for this many consecutive samples, both feet are the filter's contacts,
+    /// and each stays one while its touchdown flag holds. Standing at half the weight per leg
+    /// deflects the springs less than thresholds set for running stances (config/estimator.toml's
+    /// `ekf.contact`), so the filter had no contact while the robot stood and its estimate ran on
+    /// the IMU alone: 4 m of height error after 10 s standing in MuJoCo (docs/experiments.md,
+    /// "Standing on the estimate"). A running gait has no double support, so this does not act
+    /// in it.
+    pub standing_contact_samples: u32,
 }
 
 impl Default for EstimatorSettings {
     fn default() -> Self {
-        Self { encoder_noise_std: 0.017, ekf: EkfSettings::default(), touchdown: ContactSettings::default() }
+        Self { encoder_noise_std: 0.017, ekf: EkfSettings::default(), touchdown: ContactSettings::default(), standing_contact_samples: 0 }
     }
 }
 
@@ -152,6 +161,32 @@ pub struct EstimatorOutput {
     pub status: EstimatorStatus,
 }
 
+/// The double-support latch of [`EstimatorSettings::standing_contact_samples`].
+#[derive(Clone, Copy, Debug, Default)]
+struct StandingContact {
+    /// Consecutive samples with both touchdown flags up.
+    both: u32,
+    /// Feet held as contacts since the double support.
+    latched: [bool; MAX_CONTACTS],
+}
+
+impl StandingContact {
+    /// The filter's contacts: `sensed`, or latched by a double support of `needed` samples
+    /// (0 = never) and not yet released by the foot's touchdown flag.
+    fn update(&mut self, sensed: [bool; MAX_CONTACTS], touchdown: [bool; MAX_CONTACTS], needed: u32) -> [bool; MAX_CONTACTS] {
+        if needed == 0 {
+            return sensed;
+        }
+        self.both = if touchdown.iter().all(|&t| t) { self.both.saturating_add(1) } else { 0 };
+        let mut out = sensed;
+        for i in 0..MAX_CONTACTS {
+            self.latched[i] = touchdown[i] && (self.latched[i] || self.both >= needed);
+            out[i] |= self.latched[i];
+        }
+        out
+    }
+}
+
 /// The last accepted IMU sample and its time (the zero-order hold for the next propagation).
 #[derive(Clone, Copy, Debug)]
 struct HeldImu {
@@ -195,6 +230,7 @@ pub struct StateEstimator {
     legs: LegKinematics,
     knee_spring: [usize; MAX_CONTACTS],
     heel_spring: [usize; MAX_CONTACTS],
+    standing: StandingContact,
     held: Option<HeldImu>,
     joint_position: [f64; NUM_JOINTS],
     joint_velocity: [f64; NUM_JOINTS],
@@ -229,6 +265,7 @@ impl StateEstimator {
             legs,
             knee_spring,
             heel_spring,
+            standing: StandingContact::default(),
             held: None,
             joint_position: [0.0; NUM_JOINTS],
             joint_velocity: [0.0; NUM_JOINTS],
@@ -276,6 +313,7 @@ impl StateEstimator {
         }
         self.detector.reset();
         self.touchdown.reset();
+        self.standing = StandingContact::default();
         self.held = None;
         self.joint_position.copy_from_slice(&q[7..]);
         self.joint_velocity.copy_from_slice(&v[6..]);
@@ -346,8 +384,9 @@ impl StateEstimator {
         }
         let knee = self.knee_spring.map(|j| s.joint_position[j]);
         let heel = self.heel_spring.map(|j| s.joint_position[j]);
-        let flags = self.detector.update(knee, heel, expected);
-        self.touchdown.update(knee, heel, [false; MAX_CONTACTS]);
+        let sensed = self.detector.update(knee, heel, expected);
+        let touchdown = self.touchdown.update(knee, heel, [false; MAX_CONTACTS]);
+        let flags = self.standing.update(sensed, touchdown, self.settings.standing_contact_samples);
         if self.legs.update(&s.joint_position).is_err() {
             return EstimatorStatus::RejectedEncoders(0);
         }

@@ -279,3 +279,62 @@ fn touchdown_flags_follow_their_own_thresholds() {
     let err = EstimatorSettings::from_toml_str("[touchdown]\nrelease_margin = -1.0").unwrap_err().to_string();
     assert!(err.contains("touchdown.release_margin"), "{err}");
 }
+
+/// Standing on config/estimator.toml's thresholds (set for running stances): at the springs'
+/// standing deflections in MuJoCo (knee −0.045, heel −0.034 rad) the filter's detector senses
+/// nothing, and with a 0.05 m/s² accelerometer error the height runs off on the IMU alone. The
+/// double-support latch makes both feet contacts after `standing_contact_samples` and holds the
+/// height; a single loaded foot (a running stance) never latches; a foot that lifts drops out.
+#[test]
+fn standing_contact_holds_a_standing_robot_and_not_a_running_stance() {
+    let shipped = include_str!("../../../config/estimator.toml");
+    let base = EstimatorSettings::from_toml_str(shipped).unwrap();
+    assert!(base.standing_contact_samples > 0, "config/estimator.toml turns the latch on");
+    let (q, j) = stand();
+    let cassie = cassie();
+    let springs = |t: f64, knee: [f64; 2], heel: [f64; 2]| {
+        let mut s = sample(t, j);
+        s.accel.z += 0.05;
+        for f in 0..2 {
+            s.joint_position[cassie.knee_spring_v[f] - 6] = knee[f];
+            s.joint_position[cassie.heel_spring_v[f] - 6] = heel[f];
+        }
+        s
+    };
+    let standing = ([-0.045, -0.045], [-0.034, -0.034]);
+    let run = |n: u32, knee: [f64; 2], heel: [f64; 2], samples: u32| {
+        let mut est = StateEstimator::new(cassie, EstimatorSettings { standing_contact_samples: n, ..base }).unwrap();
+        est.reset(&q, &[0.0; 22]);
+        let mut first = None;
+        let mut z_half = f64::NAN;
+        for k in 0..=samples {
+            let o = est.step(&springs(k as f64 * DT, knee, heel), None);
+            if first.is_none() && o.contacts == [true, true] {
+                first = Some(k);
+            }
+            if k == samples / 2 {
+                z_half = o.q[2];
+            }
+        }
+        (est, first, z_half)
+    };
+    // 4000 samples: 2 s.
+    let (off, first, _) = run(0, standing.0, standing.1, 4000);
+    assert_eq!(first, None);
+    let dz_off = (off.output().q[2] - q[2]).abs();
+    assert!(dz_off > 0.05, "on the IMU alone: {dz_off}");
+    let n = base.standing_contact_samples;
+    let (on, first, z_half) = run(n, standing.0, standing.1, 4000);
+    // The first sample sets the time base; the latch counts from the second.
+    assert_eq!(first, Some(n));
+    // The compressed springs shorten the legs against the keyframe by ~1 cm; the height then holds.
+    let z = on.output().q[2];
+    assert!((z - q[2]).abs() < 0.02 && (z - z_half).abs() < 1e-3, "latched: {z} at 2 s, {z_half} at 1 s, start {}", q[2]);
+    // One foot loaded, the other in the air: no latch, no contact.
+    let (single, first, _) = run(n, [-0.045, 0.0], [-0.034, 0.0], 4000);
+    assert_eq!((first, single.output().contacts), (None, [false, false]));
+    // Latched, then the right foot lifts: it drops out at once, the left stays.
+    let (mut est, _, _) = run(n, standing.0, standing.1, 2 * n);
+    let o = est.step(&springs((2 * n + 1) as f64 * DT, [-0.045, 0.0], [-0.034, 0.0]), None);
+    assert_eq!(o.contacts, [true, false]);
+}
