@@ -12,6 +12,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from cassie_control.estimation import EstimatorObserver
@@ -58,18 +59,29 @@ def test_open_loop_20s_running_within_targets(open_loop):
 
 
 def test_closed_loop_runs_on_the_estimate():
-    # Errors from 3 s on (the first strides after the start): while standing, both legs carry half the weight each and the
-    # springs stay above the deep-stance contact thresholds, so the filter sees no contact and the
-    # velocity error grows to ~0.065 m/s RMS (a known gap of the spring-deflection contact, issue 11
-    # notes); running, it is within the target.
-    obs = EstimatorObserver(noise=True, seed=1, error_from=3.0)
+    # Errors over the whole run, the 1 s stand included (its contacts come from the double-support
+    # latch, `standing_contact_samples`).
+    obs = EstimatorObserver(noise=True, seed=1)
     r = simulate(duration=10.0, speed=1.0, observer=obs)
     s = obs.summary()
-    _show("closed loop 10 s (errors from 3 s)", r, s)
+    _show("closed loop 10 s", r, s)
     assert not r.fell, r
     assert abs(r.mean_speed - 1.0) <= 0.15, r
     assert r.strides_with_flight == r.strides and r.qp_failures == 0, r
     assert s["vel_rms"] <= MAX_VEL_RMS and s["height_rms"] <= MAX_HEIGHT_RMS
+
+
+def test_standing_on_the_estimate_holds_its_height():
+    """Standing 5 s with the controller on the estimate: at half the weight per leg the springs stay
+    above the running contact thresholds, and only the double-support latch gives the filter its
+    contacts. Without it (`standing_contact_samples = 0`) the height ran 0.8 m off by 5 s."""
+    obs = EstimatorObserver(noise=True, seed=1, record=True)
+    r = simulate(duration=5.0, speed=0.0, observer=obs, stand=-1.0)
+    s = obs.series()
+    dz = np.abs(s["q_est"][:, 2] - s["q_true"][:, 2])
+    assert not r.fell, r
+    assert s["contacts"][s["t"] > 1.0].all(), "both feet are contacts while standing"
+    assert dz.max() < 0.03, dz.max()
 
 
 def test_exact_sensors_give_smaller_errors_than_noisy():
@@ -89,9 +101,8 @@ def test_cli_estimator_flag_prints_the_summary():
     assert p.returncode == 0, p.stderr
     line = next(ln for ln in p.stderr.splitlines() if ln.startswith("estimator: "))
     s = json.loads(line[len("estimator: "):])
-    # One second of standing: no contact is detected at half the weight per leg (see above), so
-    # the bound is twice the running one.
-    assert s["samples"] == 2000 and s["vel_rms"] < 2 * MAX_VEL_RMS
+    # One second of standing, in contact by the double-support latch.
+    assert s["samples"] == 2000 and s["vel_rms"] < MAX_VEL_RMS
     assert json.loads(p.stdout.strip().splitlines()[-1])["fell"] is False
 
 
