@@ -340,3 +340,73 @@ fn an_overdue_landing_foot_descends_past_its_footstep_and_stops_without_the_sett
         }
     }
 }
+
+/// Each running tick's (mode, time in the mode, stance toe torque) after the first flight (the
+/// first stance starts from standing, its foot down), on the stand pose with the whole robot
+/// descending at 0.5 m/s; both feet always sensed down (`sensed`), or only while standing.
+fn stance_toe_torques(cap: Option<f64>, sensed: bool) -> Vec<(Mode, f64, f64)> {
+    let text = match cap {
+        Some(c) => DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\npending_touchdown_toe_torque = {c}\n"), 1),
+        None => DEFAULT_SETTINGS.to_string(),
+    };
+    let settings = ControllerSettings::from_toml_str(&text).expect("settings");
+    assert_eq!(settings.controller.pending_touchdown_toe_torque, cap.unwrap_or(f64::INFINITY));
+    let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
+    let (q, mut v) = stand();
+    v[2] = -0.5;
+    c.request(fsm::GaitRequest::Run);
+    let mut out = Vec::new();
+    let (mut last_mode, mut start, mut flown) = (Mode::LeftFlight, 0.0, false);
+    let mut contacts = None;
+    for k in 0..1500 {
+        let t = k as f64 * 1e-3;
+        let (u, info) = c.step(t, &q, &v, Command::default(), contacts);
+        contacts = Some(match info.activity {
+            Activity::Running => [sensed, sensed],
+            _ => [true, true],
+        });
+        flown |= info.activity == Activity::Running && matches!(info.mode, Mode::LeftFlight | Mode::RightFlight);
+        if info.activity != Activity::Running || !flown {
+            continue;
+        }
+        if info.mode != last_mode {
+            start = t;
+            last_mode = info.mode;
+        }
+        let toe = match info.mode {
+            Mode::LeftStance => u[4],
+            Mode::RightStance => u[9],
+            _ => continue,
+        };
+        out.push((info.mode, t - start, toe));
+    }
+    out
+}
+
+/// `controller.pending_touchdown_toe_torque`: in the first 40 ms of a stance whose foot still
+/// descends and is not sensed down, the stance toe's torque is held within the cap (where without
+/// it the QP asks for more); a sensed touchdown lifts the cap (the run is the uncapped one, bit
+/// for bit); a bad value is named.
+#[test]
+fn a_pending_touchdown_caps_the_stance_toe_until_the_foot_is_sensed() {
+    let window = 0.04;
+    let capped = stance_toe_torques(Some(1.0), false);
+    let free = stance_toe_torques(None, false);
+    assert!(capped.len() > 200 && capped.len() == free.len(), "{} {}", capped.len(), free.len());
+    let in_window = |r: &[(Mode, f64, f64)]| r.iter().filter(|(_, s, _)| *s < window - 1e-9).map(|x| x.2.abs()).collect::<Vec<_>>();
+    let (a, b) = (in_window(&capped), in_window(&free));
+    assert!(a.len() >= 60, "{} ticks in the windows", a.len());
+    let over: Vec<_> = capped.iter().filter(|(_, s, u)| *s < window - 1e-9 && u.abs() > 1.0 + 1e-9).collect();
+    assert!(over.is_empty(), "capped: {over:?}");
+    assert!(b.iter().any(|&u| u > 2.0), "without the cap the QP asks for more: max {}", b.iter().cloned().fold(0.0, f64::max));
+    let sensed_capped = stance_toe_torques(Some(1.0), true);
+    let sensed_free = stance_toe_torques(None, true);
+    assert!(!sensed_free.is_empty() && sensed_capped.len() == sensed_free.len());
+    let first_difference = sensed_capped.iter().zip(&sensed_free).find(|(a, b)| a != b);
+    assert!(first_difference.is_none(), "sensed down, yet capped: {first_difference:?}");
+    for bad in ["-1.0", "nan"] {
+        let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\npending_touchdown_toe_torque = {bad}\n"), 1);
+        let err = ControllerSettings::from_toml_str(&text).unwrap_err().to_string();
+        assert!(err.contains("pending_touchdown_toe_torque"), "{err}");
+    }
+}
