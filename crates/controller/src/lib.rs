@@ -134,8 +134,6 @@ pub(crate) struct Plan {
     stance: Stance,
     alpha: f64,
     impact_foot: Option<usize>,
-    /// Caps on the OSC's input box this tick (`controller.pending_touchdown_toe_torque`).
-    torque_caps: [f64; osc::NU],
 }
 
 /// Kinematics every plan uses, from this tick's forward kinematics.
@@ -331,14 +329,7 @@ impl Controller {
         self.record.swing = [None; 2]; // set by the running plan (the log's 3D view, crates/viz)
         // Time that goes backwards (or is not finite) makes the tick unusable, not a panic.
         let plan = if backwards { None } else { self.prepare(tf, dt, q, v, &command, contacts) };
-        let p = plan.unwrap_or(Plan {
-            mode: Mode::LeftStance,
-            osc_mode: 0,
-            stance: Stance::Left,
-            alpha: 0.0,
-            impact_foot: None,
-            torque_caps: osc::NO_TORQUE_CAPS,
-        });
+        let p = plan.unwrap_or(Plan { mode: Mode::LeftStance, osc_mode: 0, stance: Stance::Left, alpha: 0.0, impact_foot: None });
         let (mode, alpha, impact_foot, stance) = (p.mode, p.alpha, p.impact_foot, p.stance);
         let input = OscInput {
             q,
@@ -349,7 +340,6 @@ impl Controller {
             alpha: if plan.is_some() { alpha } else { 0.0 },
             impact_foot,
             dt: self.settings.controller.dt,
-            torque_caps: p.torque_caps,
         };
         let started = std::time::Instant::now();
         let out = self.osc.update(&self.cassie, &mut self.data, &input);

@@ -9,11 +9,6 @@ use osc::cassie_objectives::{index, mode as osc_mode};
 
 use crate::{Controller, Kinematics, Plan, ProjectionWindow, mode_index, ramp};
 
-/// Descent speed of a stance foot's contact points above which its touchdown is pending (m/s).
-const PENDING_TOUCHDOWN_SPEED: f64 = 0.2;
-/// The toe motors' indices in motor order [left, right].
-const TOE_MOTOR: [usize; 2] = [4, 9];
-
 impl Controller {
     /// The running plan: the gait clock at `t`, fed this tick's scheduled durations, SLIP state
     /// and sensed contacts, then every objective's reference.
@@ -174,31 +169,7 @@ impl Controller {
             Mode::RightStance => Stance::Right,
             _ => Stance::Flight,
         };
-        let torque_caps = self.pending_touchdown_caps(&out, contacts);
         debug_assert!(mode_index(out.mode) < osc_mode::STAND);
-        Some(Plan { mode: out.mode, osc_mode: mode_index(out.mode), stance, alpha, impact_foot, torque_caps })
-    }
-
-    /// `controller.pending_touchdown_toe_torque` on the stance toe while its touchdown is pending:
-    /// the clock's stance has started (within the window), the foot is not sensed down
-    /// (`contacts`; none given counts as not sensed) and its contact points descend faster than
-    /// 0.2 m/s on average (a foot that has stopped is down, sensed or not).
-    fn pending_touchdown_caps(&self, out: &fsm::FsmOutput, contacts: Option<[bool; 2]>) -> [f64; osc::NU] {
-        let mut caps = osc::NO_TORQUE_CAPS;
-        let c = &self.settings.controller;
-        let Some(side) = out.mode.stance_side() else { return caps };
-        let i = side.index();
-        if !c.pending_touchdown_toe_torque.is_finite() || out.time_in_mode >= c.pending_touchdown_window || contacts.is_some_and(|s| s[i]) {
-            return caps;
-        }
-        let model = &self.cassie.model;
-        let points = &self.cassie.contacts[i];
-        let vz: f64 =
-            points.iter().map(|p| dynamics::point_velocity(model, &self.data, p.body, &p.point).map_or(0.0, |v| v.z)).sum::<f64>()
-                / points.len().max(1) as f64;
-        if vz < -PENDING_TOUCHDOWN_SPEED {
-            caps[TOE_MOTOR[i]] = c.pending_touchdown_toe_torque;
-        }
-        caps
+        Some(Plan { mode: out.mode, osc_mode: mode_index(out.mode), stance, alpha, impact_foot })
     }
 }

@@ -67,14 +67,6 @@ pub struct CompositionSettings {
     /// predicted τ ahead, q ⊕ (v + ½ v̇ τ) τ and v + v̇ τ, with v̇ the previous tick's QP
     /// accelerations (zero after a tick without a usable QP). 0 = off. Default 0.
     pub delay_compensation: f64,
-    /// Cap on the stance toe's torque (N·m, joint side) while its touchdown is pending: the
-    /// clock's stance has started, the foot is not sensed down and still descends faster than
-    /// 0.2 m/s, within the first `pending_touchdown_window` s of the stance. A stance toe torque
-    /// on a foot still in the air spins it up (docs/experiments.md, "The stance toe before its
-    /// touchdown"). Infinite = off. Default off.
-    pub pending_touchdown_toe_torque: f64,
-    /// The window of `pending_touchdown_toe_torque` from the clock's stance start (s). Default 0.04.
-    pub pending_touchdown_window: f64,
 }
 
 impl Default for CompositionSettings {
@@ -90,8 +82,6 @@ impl Default for CompositionSettings {
             speed_integral_limit: 1.0,
             speed_integral_ramp_fraction: 0.1,
             delay_compensation: 0.0,
-            pending_touchdown_toe_torque: f64::INFINITY,
-            pending_touchdown_window: 0.04,
         }
     }
 }
@@ -200,18 +190,6 @@ impl ControllerSettings {
             return Err(ControllerError::Setting(format!(
                 "controller.delay_compensation must be in [0, 0.02] s, got {}",
                 c.delay_compensation
-            )));
-        }
-        if c.pending_touchdown_toe_torque.is_nan() || c.pending_touchdown_toe_torque < 0.0 {
-            return Err(ControllerError::Setting(format!(
-                "controller.pending_touchdown_toe_torque must be >= 0 N·m (inf = off), got {}",
-                c.pending_touchdown_toe_torque
-            )));
-        }
-        if !(finite(c.pending_touchdown_window) && (0.0..=0.2).contains(&c.pending_touchdown_window)) {
-            return Err(ControllerError::Setting(format!(
-                "controller.pending_touchdown_window must be in [0, 0.2] s, got {}",
-                c.pending_touchdown_window
             )));
         }
         if !finite(c.pelvis_lateral_offset) {

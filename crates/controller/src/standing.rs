@@ -89,14 +89,7 @@ impl Controller {
         }
         self.references[index::PELVIS_ROTATION].orientation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.stand_yaw);
         self.references[index::PELVIS_ROTATION].ydot = Vector3::zeros();
-        Some(Plan {
-            mode: Mode::LeftStance,
-            osc_mode: osc_mode::STAND,
-            stance: Stance::Double,
-            alpha: 0.0,
-            impact_foot: None,
-            torque_caps: osc::NO_TORQUE_CAPS,
-        })
+        Some(Plan { mode: Mode::LeftStance, osc_mode: osc_mode::STAND, stance: Stance::Double, alpha: 0.0, impact_foot: None })
     }
 
     /// Settling: single stance on the last touchdown's foot while the other foot is set down
@@ -151,6 +144,6 @@ impl Controller {
         self.hold_heading(&k.quat)?;
         let mode = if s == Side::Left { Mode::LeftStance } else { Mode::RightStance };
         let stance = if s == Side::Left { Stance::Left } else { Stance::Right };
-        Some(Plan { mode, osc_mode: mode_index(mode), stance, alpha: 0.0, impact_foot: None, torque_caps: osc::NO_TORQUE_CAPS })
+        Some(Plan { mode, osc_mode: mode_index(mode), stance, alpha: 0.0, impact_foot: None })
     }
 }

@@ -52,17 +52,7 @@ fn benches(c: &mut Criterion) {
     let r = standing_references();
     c.bench_function("osc update: double stance, perturbed standing state", |b| {
         b.iter(|| {
-            let input = OscInput {
-                q: &q,
-                v: &v,
-                mode: 0,
-                stance: Stance::Double,
-                references: &r,
-                alpha: 0.0,
-                impact_foot: None,
-                dt: 1e-3,
-                torque_caps: osc::NO_TORQUE_CAPS,
-            };
+            let input = OscInput { q: &q, v: &v, mode: 0, stance: Stance::Double, references: &r, alpha: 0.0, impact_foot: None, dt: 1e-3 };
             black_box(osc.update(&cassie, &mut data, black_box(&input)))
         })
     });

@@ -47,7 +47,6 @@ impl State {
             alpha: self.alpha,
             impact_foot: usize::try_from(self.impact_foot).ok(),
             dt: 1e-3,
-            torque_caps: osc::NO_TORQUE_CAPS,
         }
     }
 }

@@ -20,17 +20,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut iters = 0;
     for k in 0..n {
         let (mode, stance) = if k % 2 == 0 { (0, Stance::Left) } else { (1, Stance::Flight) };
-        let input = OscInput {
-            q: &q,
-            v: &v,
-            mode,
-            stance,
-            references: &refs,
-            alpha: 0.5,
-            impact_foot: Some(1),
-            dt: 1e-3,
-            torque_caps: osc::NO_TORQUE_CAPS,
-        };
+        let input = OscInput { q: &q, v: &v, mode, stance, references: &refs, alpha: 0.5, impact_foot: Some(1), dt: 1e-3 };
         iters += osc.update(&cassie, &mut data, &input).iterations;
     }
     println!("{n} updates, {:.1} iterations on average", iters as f64 / n as f64);

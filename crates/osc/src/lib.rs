@@ -32,8 +32,6 @@ pub use settings::{FrictionModel, OscSettings, ProjectionSettings};
 pub const NV: usize = dynamics::cassie::NV;
 /// Number of motors.
 pub const NU: usize = dynamics::cassie::NU;
-/// [`OscInput::torque_caps`] that leave the input limits unchanged.
-pub const NO_TORQUE_CAPS: [f64; NU] = [f64::INFINITY; NU];
 /// Holonomic rows: 4 springs held rigid + 2 achilles rods.
 pub const NH: usize = 6;
 /// Largest QP: inputs + both feet's contact forces.

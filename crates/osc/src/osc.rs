@@ -45,9 +45,6 @@ pub struct OscInput<'a> {
     pub impact_foot: Option<usize>,
     /// Control period (s), for the fallback's decay.
     pub dt: f64,
-    /// Per-motor caps on this tick's input box (N·m, motor order): |u_k| ≤ min(limit_k, cap_k).
-    /// [`crate::NO_TORQUE_CAPS`] leaves the limits as they are; a NaN or negative cap is ignored.
-    pub torque_caps: [f64; NU],
 }
 
 /// Which command was sent.
@@ -315,7 +312,7 @@ impl Osc {
 
     /// This tick's input limits (N·m): `torque_limits`, capped by the torque–speed curve at the
     /// measured joint rates when `no_load_speed` is set (see [`OscSettings::no_load_speed`]).
-    fn update_input_limits(&mut self, v: &[f64], caps: &[f64; NU]) {
+    fn update_input_limits(&mut self, v: &[f64]) {
         let s = &self.settings;
         for k in 0..NU {
             let mut lim = s.torque_limits[k];
@@ -324,9 +321,6 @@ impl Osc {
                 let curve =
                     if qd.is_finite() { (2.0 * peak * (1.0 - qd.abs() / w0)).clamp(s.speed_limit_floor * peak, peak) } else { peak };
                 lim = lim.min(curve);
-            }
-            if caps[k] >= 0.0 {
-                lim = lim.min(caps[k]);
             }
             self.u_limits[k] = lim;
         }
@@ -338,7 +332,7 @@ impl Osc {
     }
 
     fn solve_tick(&mut self, cassie: &Cassie, data: &mut Data, input: &OscInput<'_>) -> (QpStatus, u32) {
-        self.update_input_limits(input.v, &input.torque_caps);
+        self.update_input_limits(input.v);
         let model = &cassie.model;
         if input.references.len() != self.objectives.len()
             || input.mode >= crate::objective::MODE_COUNT

@@ -162,17 +162,7 @@ fn osc_problem_data<'py>(
         [(1, Stance::Flight, 0.5, Some(0)), (0, Stance::Left, 0.0, None), (2, Stance::Right, 1.0, Some(1)), (0, Stance::Double, 0.0, None)]
     {
         let (q, v, refs) = random_case(&cassie, &mut rng)?;
-        let input = OscInput {
-            q: &q,
-            v: &v,
-            mode,
-            stance,
-            references: &refs,
-            alpha,
-            impact_foot: impact,
-            dt: 1e-3,
-            torque_caps: osc::NO_TORQUE_CAPS,
-        };
+        let input = OscInput { q: &q, v: &v, mode, stance, references: &refs, alpha, impact_foot: impact, dt: 1e-3 };
         let res = osc.update(&cassie, &mut data, &input);
         let d = export(py, &osc, stance)?;
         d.set_item("status", format!("{:?}", res.status))?;
@@ -194,17 +184,7 @@ fn standing_references(cassie: &Cassie, osc: &mut Osc, data: &mut Data, q: &[f64
     let mut refs = vec![Reference::default(); index::COUNT];
     let mut outputs = vec![None; index::COUNT];
     for mode in [0, 2] {
-        let probe = OscInput {
-            q,
-            v: &v,
-            mode,
-            stance: Stance::Double,
-            references: &refs,
-            alpha: 0.0,
-            impact_foot: None,
-            dt: 1e-3,
-            torque_caps: osc::NO_TORQUE_CAPS,
-        };
+        let probe = OscInput { q, v: &v, mode, stance: Stance::Double, references: &refs, alpha: 0.0, impact_foot: None, dt: 1e-3 };
         if osc.update(cassie, data, &probe).status == osc::QpStatus::NanInput {
             return Err(crate::errors::ShapeError::new_err("q is not a valid configuration"));
         }
@@ -247,17 +227,7 @@ fn osc_standing_torques<'py>(
     let refs = standing_references(&cassie, &mut osc, &mut data, &q)?;
     // Repeat until the smoothing term's u_prev is the QP's own answer (a fixed point), so the
     // result does not depend on the probes' inputs.
-    let input = OscInput {
-        q: &q,
-        v: &v,
-        mode: 0,
-        stance: Stance::Double,
-        references: &refs,
-        alpha: 0.0,
-        impact_foot: None,
-        dt: 1e-3,
-        torque_caps: osc::NO_TORQUE_CAPS,
-    };
+    let input = OscInput { q: &q, v: &v, mode: 0, stance: Stance::Double, references: &refs, alpha: 0.0, impact_foot: None, dt: 1e-3 };
     let mut res = osc.update(&cassie, &mut data, &input);
     for _ in 0..200 {
         let prev = res.u;
@@ -311,17 +281,8 @@ impl OscStander {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = vec_of("q", &q, 23)?;
         let v = vec_of("v", &v, 22)?;
-        let input = OscInput {
-            q: &q,
-            v: &v,
-            mode: 0,
-            stance: Stance::Double,
-            references: &self.refs,
-            alpha: 0.0,
-            impact_foot: None,
-            dt: 1e-3,
-            torque_caps: osc::NO_TORQUE_CAPS,
-        };
+        let input =
+            OscInput { q: &q, v: &v, mode: 0, stance: Stance::Double, references: &self.refs, alpha: 0.0, impact_foot: None, dt: 1e-3 };
         let out = self.osc.update(&self.cassie, &mut self.data, &input);
         if !out.status.is_usable() {
             return Err(CassieControlError::new_err(format!("QP failed: {:?}", out.status)));

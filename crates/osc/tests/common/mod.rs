@@ -51,7 +51,7 @@ pub fn input<'a>(
     alpha: f64,
     impact_foot: Option<usize>,
 ) -> OscInput<'a> {
-    OscInput { q, v, mode, stance, references: refs, alpha, impact_foot, dt: 1e-3, torque_caps: osc::NO_TORQUE_CAPS }
+    OscInput { q, v, mode, stance, references: refs, alpha, impact_foot, dt: 1e-3 }
 }
 
 pub fn rng(seed: u64) -> ChaCha8Rng {
