@@ -31,12 +31,16 @@ impl Controller {
         let ground = 0.5
             * (dynamics::point_position(&self.data, c[0].body, &c[0].point).z
                 + dynamics::point_position(&self.data, c[1].body, &c[1].point).z);
+        // The landing foot's toe origin reaches its footstep `footstep_z` below the pelvis; the
+        // stance foot gives the toe origin's height above its contact points.
+        let footstep_z = gp.footstep_z.unwrap_or(self.settings.references.raibert.z);
         let gait_in = GaitInput {
             pelvis_height: k.p_pelvis.z - ground,
             pelvis_vertical_velocity: v[2],
             stance_duration: gp.stance_duration,
             flight_duration: gp.flight_duration,
             contact: contacts,
+            landing_height: -footstep_z + (k.feet[stance_side.index()].z - ground),
         };
         let out = self.fsm.update(t, &gait_in).ok()?;
 

@@ -31,6 +31,10 @@ pub struct GaitInput {
     pub flight_duration: f64,
     /// Sensed foot contact [left, right] (`None`: not sensed). Read by the touchdown rules.
     pub contact: Option<[bool; 2]>,
+    /// Pelvis-origin height above the ground at which the landing foot meets it (m): the
+    /// variable-timing flight ends when the ballistic pelvis falls back to it. NaN:
+    /// `settings.rest_length` (the authors' L0).
+    pub landing_height: f64,
 }
 
 impl GaitInput {
@@ -42,6 +46,7 @@ impl GaitInput {
         stance_duration: f64::NAN,
         flight_duration: f64::NAN,
         contact: None,
+        landing_height: f64::NAN,
     };
 }
 
@@ -369,7 +374,9 @@ impl Fsm {
         if s.scheduled_durations && scheduled.is_finite() && scheduled > 0.0 { scheduled } else { s.nominal_duration(mode) }
     }
 
-    /// Predicted duration (s) of `mode` entered now (controller-spec §1.2).
+    /// Predicted duration (s) of `mode` entered now (controller-spec §1.2): a stance T_s·clamp(z/L0,
+    /// 1 ± `stance_scale_limit`); a flight the ballistic time until the pelvis falls back to
+    /// `input.landing_height` (else L0), clamped to T_f·[1 ± `flight_scale_limit`].
     fn predict(&self, mode: Mode, input: &GaitInput) -> f64 {
         let s = &self.settings;
         let nominal = self.nominal(mode, input);
@@ -390,7 +397,8 @@ impl Fsm {
             }
             let b = s.flight_scale_limit;
             let (lo, hi) = ((1.0 - b) * nominal, (1.0 + b) * nominal);
-            let disc = zd * zd - 2.0 * s.gravity * (s.rest_length - z);
+            let land = if input.landing_height.is_finite() { input.landing_height } else { s.rest_length };
+            let disc = zd * zd - 2.0 * s.gravity * (land - z);
             if disc <= 0.0 { lo } else { ((zd + disc.sqrt()) / s.gravity).clamp(lo, hi) }
         }
     }

@@ -205,6 +205,16 @@ fn variable_timing_predictions_and_clamps() {
     // No measurement: nominal.
     assert!((entered_duration(s, Mode::LeftFlight, GaitInput::NONE) - 0.1).abs() < 1e-12);
     assert!((entered_duration(s, Mode::RightStance, GaitInput::NONE) - 0.3).abs() < 1e-12);
+    // A landing height other than L0: from z = 0.95 down to 0.92, T = (ż + √(ż² + 2g·0.03))/g:
+    // 0.101 s rising at 0.2 m/s (inside the bounds), 0.115 s at 0.3 m/s (clamped to 0.11).
+    let land = |z: f64, zd: f64, h: f64| GaitInput { pelvis_height: z, pelvis_vertical_velocity: zd, landing_height: h, ..GaitInput::NONE };
+    let ballistic = |z: f64, zd: f64, h: f64| (zd + (zd * zd + 2.0 * g * (z - h)).sqrt()) / g;
+    let want = ballistic(0.95, 0.2, 0.92);
+    assert!((0.09..0.11).contains(&want), "{want}");
+    assert!((entered_duration(s, Mode::LeftFlight, land(0.95, 0.2, 0.92)) - want).abs() < 1e-12);
+    assert!((entered_duration(s, Mode::LeftFlight, land(0.95, 0.3, 0.92)) - 0.11).abs() < 1e-12);
+    // NaN landing height: L0 (0.85), from which this state's flight is past the bound.
+    assert!((entered_duration(s, Mode::LeftFlight, land(0.95, 0.2, f64::NAN)) - 0.11).abs() < 1e-12);
     // The authors' 0.09 s flight: [0.081, 0.099].
     let a = GaitSettings::authors();
     assert!((entered_duration(a, Mode::LeftFlight, input(0.85, 5.0)) - 0.099).abs() < 1e-12);
