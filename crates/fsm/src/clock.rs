@@ -376,7 +376,8 @@ impl Fsm {
 
     /// Predicted duration (s) of `mode` entered now (controller-spec §1.2): a stance T_s·clamp(z/L0,
     /// 1 ± `stance_scale_limit`); a flight the ballistic time until the pelvis falls back to
-    /// `input.landing_height` (else L0), clamped to T_f·[1 ± `flight_scale_limit`].
+    /// `input.landing_height` (else L0), clamped to T_f·[1 − `flight_shorten_limit`, 1 +
+    /// `flight_scale_limit`].
     fn predict(&self, mode: Mode, input: &GaitInput) -> f64 {
         let s = &self.settings;
         let nominal = self.nominal(mode, input);
@@ -396,7 +397,7 @@ impl Fsm {
                 return nominal;
             }
             let b = s.flight_scale_limit;
-            let (lo, hi) = ((1.0 - b) * nominal, (1.0 + b) * nominal);
+            let (lo, hi) = ((1.0 - s.flight_shorten_limit.unwrap_or(b)) * nominal, (1.0 + b) * nominal);
             let land = if input.landing_height.is_finite() { input.landing_height } else { s.rest_length };
             let disc = zd * zd - 2.0 * s.gravity * (land - z);
             if disc <= 0.0 { lo } else { ((zd + disc.sqrt()) / s.gravity).clamp(lo, hi) }

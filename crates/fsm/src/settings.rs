@@ -119,6 +119,10 @@ pub struct GaitSettings {
     pub stance_scale_limit: f64,
     /// Variable timing: T_flight ∈ T_f·[1 − this, 1 + this]. Default 0.1 (±10 %).
     pub flight_scale_limit: f64,
+    /// Variable timing: the largest shortening of a flight, replacing `flight_scale_limit`'s
+    /// lower side (T_flight ≥ T_f·(1 − this)); 0 lets the prediction only lengthen a flight
+    /// (an early touchdown is left to `touchdown.end_flight_on_contact`). None: `flight_scale_limit`.
+    pub flight_shorten_limit: Option<f64>,
     /// Gravity magnitude for the ballistic flight prediction (m/s²). Default 9.81.
     pub gravity: f64,
     /// Take each mode's nominal duration from [`crate::GaitInput`] (the controller's speed
@@ -141,6 +145,7 @@ impl Default for GaitSettings {
             rest_length: 0.85,
             stance_scale_limit: 0.2,
             flight_scale_limit: 0.1,
+            flight_shorten_limit: None,
             gravity: 9.81,
             scheduled_durations: false,
             touchdown: TouchdownSettings::default(),
@@ -187,7 +192,12 @@ impl GaitSettings {
         finite(self.start_time, "start_time")?;
         positive(self.rest_length, "rest_length")?;
         positive(self.gravity, "gravity")?;
-        for (v, field) in [(self.stance_scale_limit, "stance_scale_limit"), (self.flight_scale_limit, "flight_scale_limit")] {
+        let shorten = self.flight_shorten_limit.unwrap_or(self.flight_scale_limit);
+        for (v, field) in [
+            (self.stance_scale_limit, "stance_scale_limit"),
+            (self.flight_scale_limit, "flight_scale_limit"),
+            (shorten, "flight_shorten_limit"),
+        ] {
             if !(v.is_finite() && (0.0..1.0).contains(&v)) {
                 return Err(FsmError::InvalidSetting { field, reason: "must be in [0, 1)" });
             }

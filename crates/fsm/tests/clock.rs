@@ -213,6 +213,13 @@ fn variable_timing_predictions_and_clamps() {
     assert!((0.09..0.11).contains(&want), "{want}");
     assert!((entered_duration(s, Mode::LeftFlight, land(0.95, 0.2, 0.92)) - want).abs() < 1e-12);
     assert!((entered_duration(s, Mode::LeftFlight, land(0.95, 0.3, 0.92)) - 0.11).abs() < 1e-12);
+    // Lengthening only (`flight_shorten_limit = 0`): a short prediction is the nominal flight.
+    let only_longer = GaitSettings { flight_shorten_limit: Some(0.0), ..s };
+    assert!((entered_duration(only_longer, Mode::LeftFlight, land(0.95, 0.0, 0.92)) - 0.1).abs() < 1e-12);
+    assert!((entered_duration(only_longer, Mode::LeftFlight, land(0.95, 0.3, 0.92)) - 0.11).abs() < 1e-12);
+    assert!(ballistic(0.95, 0.0, 0.92) < 0.09);
+    let bad = GaitSettings { flight_shorten_limit: Some(1.0), ..s };
+    assert!(bad.validate().unwrap_err().to_string().contains("flight_shorten_limit"));
     // NaN landing height: L0 (0.85), from which this state's flight is past the bound.
     assert!((entered_duration(s, Mode::LeftFlight, land(0.95, 0.2, f64::NAN)) - 0.11).abs() < 1e-12);
     // The authors' 0.09 s flight: [0.081, 0.099].
