@@ -141,10 +141,13 @@ impl Iekf {
         st.gyro_bias = self.state.gyro_bias;
         st.accel_bias = self.state.accel_bias;
         self.state = st;
+        // P0 is the prior of the error in the filter's frame: with a moving frame, one under the
+        // IMU (not moved there from the world's, which would add the lever of the distance).
         self.cov = self.initial_covariance();
         self.origin = Vector3::zeros();
         if self.settings.recenter_distance > 0.0 {
-            self.shift_origin(&Vector3::new(position.x, position.y, 0.0));
+            self.origin = Vector3::new(position.x, position.y, 0.0);
+            self.state.position -= self.origin;
         }
         EkfStatus::Ok
     }

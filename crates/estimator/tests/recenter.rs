@@ -39,6 +39,22 @@ fn recentering_keeps_the_world_estimate_and_covariance() {
     assert!((ekf.local_covariance() - p).amax() > 1e-3);
 }
 
+/// A reset far from the world origin puts P0 in a frame under the robot: the filter's covariance
+/// is P0 itself, and the world one carries the lever of the distance.
+#[test]
+fn a_reset_far_away_takes_its_prior_about_the_robot() {
+    let mut ekf = Iekf::new(EkfSettings::default()).unwrap();
+    let p = Vector3::new(300.0, -200.0, 0.95);
+    assert_eq!(ekf.reset([1.0, 0.0, 0.0, 0.0], p, Vector3::zeros()), EkfStatus::Ok);
+    assert_eq!(ekf.origin(), Vector3::new(300.0, -200.0, 0.0));
+    assert_eq!(*ekf.local_covariance(), ekf.initial_covariance());
+    assert!((ekf.state().position - p).amax() < 1e-12);
+    let s = EkfSettings::default();
+    // World position variance along x: P0 plus the yaw prior times the 200 m lever in y.
+    let want = s.p0_position + s.p0_rotation * 200.0 * 200.0;
+    assert!((ekf.covariance()[(6, 6)] - want).abs() < 1e-9 * want, "{} vs {want}", ekf.covariance()[(6, 6)]);
+}
+
 /// Independent of the transform's algebra: take a true state X = Exp(ξ)·X̂ (a finite error),
 /// move both to the new frame, measure the error there with `error_to` (the group logarithm).
 /// The filter's moved covariance of P = ξξᵀ must be ξ'ξ'ᵀ (the adjoint is linear: exact).
@@ -65,9 +81,10 @@ fn the_moved_covariance_is_that_of_the_error_measured_in_the_moved_frame() {
 }
 
 /// A walker at 2 m/s: noisy IMU (the filter's own noise levels), alternating stances of 0.25 s
-/// with noisy leg kinematics, for 10 s (20 m). Starts at `start` (world). Returns the world
-/// estimate's pelvis height error and position at the end, and the estimate's height series.
-fn walk(start: Vector3<f64>, settings: EkfSettings) -> (Vec<f64>, Vector3<f64>) {
+/// with noisy leg kinematics, for 10 s (20 m). Starts at `start` (world), with P0 about the world
+/// origin (`world_prior`) or about the robot (`Iekf::reset`). Returns the estimate's height error
+/// series and its position at the end, relative to the start.
+fn walk(start: Vector3<f64>, settings: EkfSettings, world_prior: bool) -> (Vec<f64>, Vector3<f64>) {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let mut n3 = |std: f64| Vector3::from_fn(|_, _| std * rng.sample::<f64, _>(StandardNormal));
     let g = Vector3::from(settings.gravity);
@@ -77,8 +94,14 @@ fn walk(start: Vector3<f64>, settings: EkfSettings) -> (Vec<f64>, Vector3<f64>) 
         Vector3::new(2.0, 0.0, 0.0),
     );
     let mut ekf = Iekf::new(settings).unwrap();
-    let q = truth.orientation.quaternion();
-    assert_eq!(ekf.reset([q.w, q.i, q.j, q.k], truth.position, truth.velocity), EkfStatus::Ok);
+    if world_prior {
+        // P0 about the world origin, whatever the frame (a moving one moves it exactly).
+        let p0 = ekf.initial_covariance();
+        assert_eq!(ekf.set_state(truth, p0), EkfStatus::Ok);
+    } else {
+        let q = truth.orientation.quaternion();
+        assert_eq!(ekf.reset([q.w, q.i, q.j, q.k], truth.position, truth.velocity), EkfStatus::Ok);
+    }
     let meas_cov = Matrix3::identity() * 1e-5;
     let mut foot = [Vector3::zeros(); 2];
     let mut heights = Vec::new();
@@ -119,28 +142,28 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Without the ground prior the filter is equivariant under translations, so a fixed frame and a
-/// moving one give the same estimate (to round-off). The prior's update leaves out its rotation
+/// moving one, from the same world prior, give the same estimate (to round-off). The prior's update leaves out its rotation
 /// column, which is exact only near the frame's origin: in a fixed frame the same walk started
-/// 360 m away ends metres off in height; in the moving frame the start changes the height by
-/// less than a millimetre (where the origin falls within its metre, and when it moves).
+/// 360 m away ends metres off in height; in the moving frame, which starts under the robot and
+/// moves at the same points of the walk, the start changes nothing (to round-off).
 #[test]
 fn with_a_moving_frame_the_estimate_does_not_depend_on_where_the_robot_is() {
     let far = Vector3::new(300.0, -200.0, 0.0);
     let fixed = EkfSettings { recenter_distance: 0.0, ..EkfSettings::default() };
     let moving = EkfSettings::default();
     assert!(moving.recenter_distance > 0.0);
-    let (h_fixed, p_fixed) = walk(far, fixed);
-    let (h_moving, p_moving) = walk(far, moving);
+    let (h_fixed, p_fixed) = walk(far, fixed, true);
+    let (h_moving, p_moving) = walk(far, moving, true);
     let d = max_diff(&h_fixed, &h_moving);
     eprintln!("no ground prior: fixed vs moving frame, height {d:.2e} m, end position {:.2e} m", (p_fixed - p_moving).amax());
     assert!(d < 1e-6 && (p_fixed - p_moving).amax() < 1e-6);
 
     let prior = |s: EkfSettings| EkfSettings { ground_height_std: 0.006, ground_height: 0.0, ..s };
-    let (h_origin, _) = walk(Vector3::zeros(), prior(moving));
-    let (h_far, _) = walk(far, prior(moving));
-    let (h_far_fixed, _) = walk(far, prior(fixed));
+    let (h_origin, _) = walk(Vector3::zeros(), prior(moving), false);
+    let (h_far, _) = walk(far, prior(moving), false);
+    let (h_far_fixed, _) = walk(far, prior(fixed), false);
     let (d_moving, d_fixed) = (max_diff(&h_origin, &h_far), max_diff(&h_origin, &h_far_fixed));
     eprintln!("ground prior, started at the origin vs 360 m away: moving frame {d_moving:.2e} m, fixed frame {d_fixed:.2e} m");
-    assert!(d_moving < 1e-3, "{d_moving}");
+    assert!(d_moving < 1e-9, "{d_moving}");
     assert!(d_fixed > 0.1, "{d_fixed}");
 }
