@@ -102,7 +102,7 @@ impl Controller {
         rs.raibert.gains = gp.raibert_gains;
         rs.raibert.stance_duration = gp.stance_duration;
         rs.swing.mid_height = gp.swing_height;
-        rs.raibert.z = gp.footstep_z.unwrap_or(rs.raibert.z);
+        rs.raibert.z = footstep_z;
         for side in [Side::Left, Side::Right] {
             let i = side.index();
             let obj = if side == Side::Left { index::LEFT_FOOT } else { index::RIGHT_FOOT };

@@ -37,32 +37,22 @@ pub struct Iekf {
 /// The covariance of the right-invariant error after the frame's origin moves by `c` (positions
 /// become p − c): ξ_p' = ξ_p − [c]× ξ_R and the same for each active contact, all else unchanged
 /// (ξ' = Ad_G ξ for the translation G, exact). P' = T P Tᵀ with T = I − [c]× in the (position,
-/// rotation) and (active contact, rotation) blocks; applied by 3-row and 3-column blocks.
+/// rotation) and (active contact, rotation) blocks: T applied by 3-row blocks to P, then to the
+/// transpose of T P (P is symmetric).
 pub(crate) fn translate_covariance(p: &Covariance, active: &[bool; MAX_CONTACTS], c: &Vector3<f64>) -> Covariance {
     let cx = skew(c);
+    let apply_t = |m: &mut Covariance| {
+        let rot_rows = m.fixed_rows::<3>(ROT).into_owned();
+        let moved = std::iter::once(POS).chain((0..MAX_CONTACTS).filter(|&i| active[i]).map(|i| CONTACT[i]));
+        for start in moved {
+            let r = m.fixed_rows::<3>(start) - cx * rot_rows;
+            m.fixed_rows_mut::<3>(start).copy_from(&r);
+        }
+    };
     let mut out = *p;
-    let rot_rows = p.fixed_rows::<3>(ROT).into_owned();
-    let mut rows = |start: usize| {
-        let r = out.fixed_rows::<3>(start) - cx * rot_rows;
-        out.fixed_rows_mut::<3>(start).copy_from(&r);
-    };
-    rows(POS);
-    for i in 0..MAX_CONTACTS {
-        if active[i] {
-            rows(CONTACT[i]);
-        }
-    }
-    let rot_cols = out.fixed_columns::<3>(ROT).into_owned();
-    let mut cols = |start: usize| {
-        let c = out.fixed_columns::<3>(start) - rot_cols * cx.transpose();
-        out.fixed_columns_mut::<3>(start).copy_from(&c);
-    };
-    cols(POS);
-    for i in 0..MAX_CONTACTS {
-        if active[i] {
-            cols(CONTACT[i]);
-        }
-    }
+    apply_t(&mut out); // T P
+    out.transpose_mut(); // P Tᵀ
+    apply_t(&mut out); // T P Tᵀ
     (out + out.transpose()) * 0.5
 }
 
@@ -147,7 +137,7 @@ impl Iekf {
         self.origin = Vector3::zeros();
         if self.settings.recenter_distance > 0.0 {
             self.origin = Vector3::new(position.x, position.y, 0.0);
-            self.state.position -= self.origin;
+            self.state.translate(&(-self.origin));
         }
         EkfStatus::Ok
     }
@@ -241,24 +231,14 @@ impl Iekf {
 
     fn shift_origin(&mut self, c: &Vector3<f64>) {
         self.cov = translate_covariance(&self.cov, &self.state.active, c);
-        self.state.position -= c;
-        for i in 0..MAX_CONTACTS {
-            if self.state.active[i] {
-                self.state.contacts[i] -= c;
-            }
-        }
+        self.state.translate(&(-c));
         self.origin += c;
     }
 
     /// The current estimate in the world frame.
     pub fn state(&self) -> ImuState {
         let mut x = self.state;
-        x.position += self.origin;
-        for i in 0..MAX_CONTACTS {
-            if x.active[i] {
-                x.contacts[i] += self.origin;
-            }
-        }
+        x.translate(&self.origin);
         x
     }
 

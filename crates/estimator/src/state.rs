@@ -80,6 +80,17 @@ impl ImuState {
         self.rotation = q.to_rotation_matrix().into_inner();
     }
 
+    /// Move the position and the active contacts by `d` (m, world axes): the same estimate
+    /// expressed in a frame whose origin is at −d.
+    pub fn translate(&mut self, d: &Vector3<f64>) {
+        self.position += d;
+        for i in 0..MAX_CONTACTS {
+            if self.active[i] {
+                self.contacts[i] += d;
+            }
+        }
+    }
+
     /// Apply a correction δ on the left: X⁺ = Exp(δ_ξ)·X, θ⁺ = θ + δ_ζ
     /// (Hartley et al. 2020, eq. (30)). Inactive contacts are left untouched.
     pub fn retract(&mut self, delta: &ErrorVector) {
