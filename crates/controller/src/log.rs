@@ -33,6 +33,7 @@ const SCHEMA: &str = r#"{
     "activity": {"type": "integer", "description": "0 standing, 1 starting, 2 running, 3 stopping, 4 settling"},
     "ramp": {"type": "number", "description": "start ramp of the first strides, 0..1"},
     "speed_correction": {"type": "array", "items": {"type": "number"}, "description": "speed integral's correction to the footstep's velocity command, sagittal and lateral (m/s, yaw frame)"},
+    "footstep_offset": {"type": "array", "items": {"type": "number"}, "description": "footstep height offset learned from each foot's touchdown timing, left and right (m, negative = deeper)"},
     "alpha": {"type": "number", "description": "projection blend"},
     "impact_foot": {"type": "integer", "description": "0 left, 1 right, -1 none"},
     "u": {"type": "array", "items": {"type": "number"}, "description": "motor torques (N m), motor order"},
@@ -77,6 +78,7 @@ impl LogRecord for TickRecord {
             .u64("activity", u64::from(self.activity))
             .f64("ramp", self.ramp)
             .f64s("speed_correction", &self.speed_correction)
+            .f64s("footstep_offset", &self.footstep_offset)
             .f64("alpha", self.alpha)
             .i64("impact_foot", i64::from(self.impact_foot))
             .f64s("u", &self.u)

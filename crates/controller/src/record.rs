@@ -46,6 +46,9 @@ pub struct TickRecord {
     /// The speed integral's correction added to the (sagittal, lateral) velocity command that
     /// the Raibert footstep sees (m/s, yaw frame; `controller.speed_integral_gain`).
     pub speed_correction: [f64; 2],
+    /// Per foot [left, right], the footstep height offset learned from its touchdowns' timing
+    /// (m, negative = deeper; `controller.footstep_adaptation_gain`).
+    pub footstep_offset: [f64; 2],
     /// Projection blend α.
     pub alpha: f64,
     /// Foot of the projection's impact: 0 left, 1 right, −1 none.
@@ -86,6 +89,7 @@ impl Default for TickRecord {
             activity: 0,
             ramp: 0.0,
             speed_correction: [0.0; 2],
+            footstep_offset: [0.0; 2],
             alpha: 0.0,
             impact_foot: -1,
             u: [0.0; 10],

@@ -2,7 +2,7 @@
 //! swing splines, heading, toes and hip yaws, on the gait clock with the speed schedule and the
 //! start ramp; and the projection window.
 
-use fsm::{Command, GaitInput, Mode, SequenceOutput, Side, SwingTrajectory, alpha_at, raibert_footstep};
+use fsm::{Command, FsmOutput, GaitInput, Mode, SequenceOutput, Side, SwingTrajectory, alpha_at, raibert_footstep};
 use nalgebra::{Vector2, Vector3};
 use osc::Stance;
 use osc::cassie_objectives::{index, mode as osc_mode};
@@ -40,9 +40,11 @@ impl Controller {
             stance_duration: gp.stance_duration,
             flight_duration: gp.flight_duration,
             contact: contacts,
-            landing_height: -footstep_z + (k.feet[stance_side.index()].z - ground),
+            landing_height: -(footstep_z + self.footstep_offset[mode_now.next_stance_side().index()])
+                + (k.feet[stance_side.index()].z - ground),
         };
         let out = self.fsm.update(t, &gait_in).ok()?;
+        self.adapt_footsteps(t, &out, contacts);
 
         // Latch each foot's position relative to the pelvis during its own stance.
         for side in [Side::Left, Side::Right] {
@@ -113,6 +115,7 @@ impl Controller {
             if overdue {
                 touch -= out.overdue;
             }
+            rs.raibert.z = footstep_z + self.footstep_offset[i];
             let target = raibert_footstep(&v_world, k.yaw, &v_des, side, &rs.raibert);
             if let Ok(traj) = SwingTrajectory::from_footstep(lift, touch, &self.liftoff[i], &target, v[0], side, &rs.swing, &rs.raibert) {
                 let s = if overdue && rs.swing.descend_when_overdue {
@@ -176,4 +179,42 @@ impl Controller {
         debug_assert!(mode_index(out.mode) < osc_mode::STAND);
         Some(Plan { mode: out.mode, osc_mode: mode_index(out.mode), stance, alpha, impact_foot })
     }
+
+    /// Footstep depth adaptation (`controller.footstep_adaptation_gain`): at a foot's sensed
+    /// touchdown in its own stance, its lateness e = t − (the clock's planned end of the flight
+    /// before that stance), outside the band, moves that foot's footstep height offset by −gain·e
+    /// within the limits. A flight that contact ended early gives e < 0; a late landing, e > 0.
+    fn adapt_footsteps(&mut self, t: f64, out: &FsmOutput, contacts: Option<[bool; 2]>) {
+        let Some(sensed) = contacts else {
+            return;
+        };
+        let comp = &self.settings.controller;
+        if !out.mode.is_stance() {
+            self.planned_touchdown[out.next_impact_side.index()] = out.mode_end;
+        }
+        for side in [Side::Left, Side::Right] {
+            let i = side.index();
+            if sensed[i] && !self.adaptation_contact_last[i] && out.mode.in_contact(side) {
+                let lateness = t - self.planned_touchdown[i];
+                if comp.footstep_adaptation_gain > 0.0 && lateness.is_finite() && lateness.abs() < MAX_LATENESS {
+                    let [early, late] = comp.footstep_adaptation_band;
+                    let e = if lateness > late {
+                        lateness - late
+                    } else if lateness < early {
+                        lateness - early
+                    } else {
+                        0.0
+                    };
+                    let [deepest, highest] = comp.footstep_adaptation_limit;
+                    self.footstep_offset[i] = (self.footstep_offset[i] - comp.footstep_adaptation_gain * e).clamp(deepest, highest);
+                }
+                self.planned_touchdown[i] = f64::NAN;
+            }
+        }
+        self.adaptation_contact_last = sensed;
+    }
 }
+
+/// A touchdown more than this far (s) from the planned one is not the landing the clock planned
+/// (a contact lost and found in stance, a stumble) and does not adapt the footstep.
+const MAX_LATENESS: f64 = 0.1;

@@ -67,6 +67,18 @@ pub struct CompositionSettings {
     /// predicted τ ahead, q ⊕ (v + ½ v̇ τ) τ and v + v̇ τ, with v̇ the previous tick's QP
     /// accelerations (zero after a tick without a usable QP). 0 = off. Default 0.
     pub delay_compensation: f64,
+    /// Footstep depth adaptation (m/s): at each sensed touchdown of a foot, its footstep target's
+    /// height offset (added to the schedule's `footstep_z`, m, negative = deeper) moves by
+    /// −gain·e, e the touchdown's lateness (sensed contact − the clock's planned flight end, s)
+    /// outside `footstep_adaptation_band`. An integral action on each foot's touchdown timing:
+    /// a foot that lands late is aimed deeper, one that lands early higher, within
+    /// `footstep_adaptation_limit`. 0 = off (no offset). Default 0.
+    pub footstep_adaptation_gain: f64,
+    /// Lateness band [early, late] (s) inside which the offset is held. Default [0, 0.012]: the
+    /// estimator's touchdown detector senses a landing 8–14 ms late.
+    pub footstep_adaptation_band: [f64; 2],
+    /// Bounds [deepest, highest] (m) of the offset. Default [−0.02, 0].
+    pub footstep_adaptation_limit: [f64; 2],
 }
 
 impl Default for CompositionSettings {
@@ -82,6 +94,9 @@ impl Default for CompositionSettings {
             speed_integral_limit: 1.0,
             speed_integral_ramp_fraction: 0.1,
             delay_compensation: 0.0,
+            footstep_adaptation_gain: 0.0,
+            footstep_adaptation_band: [0.0, 0.012],
+            footstep_adaptation_limit: [-0.02, 0.0],
         }
     }
 }
@@ -190,6 +205,24 @@ impl ControllerSettings {
             return Err(ControllerError::Setting(format!(
                 "controller.delay_compensation must be in [0, 0.02] s, got {}",
                 c.delay_compensation
+            )));
+        }
+        if !(finite(c.footstep_adaptation_gain) && (0.0..=1.0).contains(&c.footstep_adaptation_gain)) {
+            return Err(ControllerError::Setting(format!(
+                "controller.footstep_adaptation_gain must be in [0, 1] m/s, got {}",
+                c.footstep_adaptation_gain
+            )));
+        }
+        let [early, late] = c.footstep_adaptation_band;
+        if !(finite(early) && finite(late) && early <= late && early.abs() <= 0.1 && late.abs() <= 0.1) {
+            return Err(ControllerError::Setting(format!(
+                "controller.footstep_adaptation_band must be [early, late] with early <= late, within ±0.1 s, got [{early}, {late}]"
+            )));
+        }
+        let [deepest, highest] = c.footstep_adaptation_limit;
+        if !(finite(deepest) && finite(highest) && deepest <= highest && deepest >= -0.1 && highest <= 0.1) {
+            return Err(ControllerError::Setting(format!(
+                "controller.footstep_adaptation_limit must be [deepest, highest] with deepest <= highest, within ±0.1 m, got [{deepest}, {highest}]"
             )));
         }
         if !finite(c.pelvis_lateral_offset) {

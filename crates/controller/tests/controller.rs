@@ -340,3 +340,90 @@ fn an_overdue_landing_foot_descends_past_its_footstep_and_stops_without_the_sett
         }
     }
 }
+
+/// Runs on the stand pose, `extra` added to the shipped `[controller]` table, with each landing sensed `late` s after the clock starts its stance
+/// (or, with `late` < 0, |late| s into the flight before it, which ends that flight), and returns
+/// per sensed touchdown (foot, footstep offset after it), and every swing tick's (foot, knot z,
+/// offset of that foot).
+#[allow(clippy::type_complexity)]
+fn adapted_footsteps(extra: &str, late: f64, ticks: usize) -> (Vec<(usize, f64)>, Vec<(usize, f64, f64)>) {
+    let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
+    let settings = ControllerSettings::from_toml_str(&text).expect("settings");
+    let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
+    let (q, v) = stand();
+    c.request(fsm::GaitRequest::Run);
+    let (mut mode, mut mode_start, mut running) = (Mode::LeftStance, 0.0, false);
+    let (mut touchdowns, mut knots) = (Vec::new(), Vec::new());
+    let mut last = [true; 2];
+    for k in 0..ticks {
+        let t = k as f64 * 1e-3;
+        let since = t - mode_start;
+        let sensed = if !running {
+            [true, true]
+        } else if late >= 0.0 {
+            [mode == Mode::LeftStance && since >= late, mode == Mode::RightStance && since >= late]
+        } else {
+            let land = |stance: Mode, flight: Mode| mode == stance || (mode == flight && since >= -late);
+            [land(Mode::LeftStance, Mode::RightFlight), land(Mode::RightStance, Mode::LeftFlight)]
+        };
+        let (_, info) = c.step(t, &q, &v, Command::default(), Some(sensed));
+        let r = c.record();
+        if running {
+            for i in 0..2 {
+                if sensed[i] && !last[i] {
+                    touchdowns.push((i, r.footstep_offset[i]));
+                }
+                if let Some(s) = r.swing[i] {
+                    knots.push((i, s.knots()[2].z, r.footstep_offset[i]));
+                }
+            }
+        }
+        last = sensed;
+        if info.mode != mode {
+            mode_start = t;
+        }
+        mode = info.mode;
+        running = info.activity == Activity::Running;
+    }
+    (touchdowns, knots)
+}
+
+#[test]
+fn footstep_adaptation_aims_a_late_foot_deeper_and_an_early_one_higher_within_its_limits() {
+    let z = ControllerSettings::from_toml_str(DEFAULT_SETTINGS).expect("settings").gait_schedule[0].footstep_z.expect("footstep_z");
+    let on = "footstep_adaptation_gain = 0.5\nfootstep_adaptation_band = [0.0, 0.012]\nfootstep_adaptation_limit = [-0.02, 0.005]\n";
+    // Landings 30 ms late: each moves that foot's offset by −0.5 · (0.030 − 0.012) = −9 mm (±1 tick
+    // of lateness, 0.5 mm), down to the −20 mm limit.
+    let (tds, knots) = adapted_footsteps(on, 0.03, 3000);
+    assert!(tds.len() >= 8, "{} touchdowns", tds.len());
+    for foot in 0..2 {
+        let offsets: Vec<f64> = tds.iter().filter(|(i, _)| *i == foot).map(|(_, o)| *o).collect();
+        for (n, o) in offsets.iter().enumerate() {
+            let want = (-0.009 * (n + 1) as f64).max(-0.02);
+            assert!((o - want).abs() <= 0.0005 * (n + 1) as f64 + 1e-12, "foot {foot}, touchdown {n}: offset {o}, want {want}");
+        }
+        assert!(offsets.last().is_some_and(|o| (o + 0.02).abs() < 1e-12), "foot {foot} ends at the limit: {offsets:?}");
+    }
+    // Each swing aims at the schedule's footstep plus its foot's offset.
+    assert!(knots.iter().all(|(_, knot, o)| (knot - (z + o)).abs() < 1e-12));
+    assert!(knots.iter().any(|(_, _, o)| *o < -0.019), "the targets moved");
+    // Inside the band nothing moves; without the gain nothing moves.
+    let (tds, _) = adapted_footsteps(on, 0.008, 2000);
+    assert!(tds.len() >= 4 && tds.iter().all(|(_, o)| *o == 0.0), "{tds:?}");
+    let (tds, _) = adapted_footsteps("", 0.03, 2000);
+    assert!(tds.len() >= 4 && tds.iter().all(|(_, o)| *o == 0.0), "{tds:?}");
+    // Landings that end the flight 25 ms in: the start ramp's first 30 ms flight gives
+    // +0.5 · 0.005, then the 0.10 s flights (75 ms early) hold it at the +5 mm limit.
+    let (tds, _) = adapted_footsteps(on, -0.025, 2000);
+    assert!(tds.len() >= 4, "{} touchdowns", tds.len());
+    assert!(tds[0].1 > 0.0 && tds[2..].iter().all(|(_, o)| (o - 0.005).abs() < 1e-12), "{tds:?}");
+    // Bad settings are named.
+    for (bad, needle) in [
+        ("[controller]\nfootstep_adaptation_gain = -0.1\n", "footstep_adaptation_gain"),
+        ("[controller]\nfootstep_adaptation_band = [0.02, 0.01]\n", "footstep_adaptation_band"),
+        ("[controller]\nfootstep_adaptation_limit = [0.0, -0.02]\n", "footstep_adaptation_limit"),
+    ] {
+        let err = ControllerSettings::from_toml_str(bad).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err.contains(needle), "{bad:?} gave {err:?}");
+    }
+}
