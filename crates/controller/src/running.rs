@@ -183,7 +183,7 @@ impl Controller {
     /// Footstep depth adaptation (`controller.footstep_adaptation_gain`): at a foot's sensed
     /// touchdown in its own stance, its lateness e = t − (the clock's planned end of the flight
     /// before that stance), outside the band, moves that foot's footstep height offset by −gain·e
-    /// within the limits. A flight that contact ended early gives e < 0; a late landing, e > 0.
+    /// (at most `footstep_adaptation_max_step`) within the limits. A flight that contact ended early gives e < 0; a late landing, e > 0.
     fn adapt_footsteps(&mut self, t: f64, out: &FsmOutput, contacts: Option<[bool; 2]>) {
         let Some(sensed) = contacts else {
             return;
@@ -206,7 +206,9 @@ impl Controller {
                         0.0
                     };
                     let [deepest, highest] = comp.footstep_adaptation_limit;
-                    self.footstep_offset[i] = (self.footstep_offset[i] - comp.footstep_adaptation_gain * e).clamp(deepest, highest);
+                    let step =
+                        (comp.footstep_adaptation_gain * e).clamp(-comp.footstep_adaptation_max_step, comp.footstep_adaptation_max_step);
+                    self.footstep_offset[i] = (self.footstep_offset[i] - step).clamp(deepest, highest);
                 }
                 self.planned_touchdown[i] = f64::NAN;
             }

@@ -79,6 +79,9 @@ pub struct CompositionSettings {
     pub footstep_adaptation_band: [f64; 2],
     /// Bounds [deepest, highest] (m) of the offset. Default [−0.02, 0].
     pub footstep_adaptation_limit: [f64; 2],
+    /// The most one touchdown moves the offset (m), so that a single stumble does not re-aim every
+    /// step after it. Default 0.002.
+    pub footstep_adaptation_max_step: f64,
 }
 
 impl Default for CompositionSettings {
@@ -97,6 +100,7 @@ impl Default for CompositionSettings {
             footstep_adaptation_gain: 0.0,
             footstep_adaptation_band: [0.0, 0.012],
             footstep_adaptation_limit: [-0.02, 0.0],
+            footstep_adaptation_max_step: 0.002,
         }
     }
 }
@@ -223,6 +227,12 @@ impl ControllerSettings {
         if !(finite(deepest) && finite(highest) && deepest <= highest && deepest >= -0.1 && highest <= 0.1) {
             return Err(ControllerError::Setting(format!(
                 "controller.footstep_adaptation_limit must be [deepest, highest] with deepest <= highest, within ±0.1 m, got [{deepest}, {highest}]"
+            )));
+        }
+        if !(finite(c.footstep_adaptation_max_step) && c.footstep_adaptation_max_step > 0.0 && c.footstep_adaptation_max_step <= 0.05) {
+            return Err(ControllerError::Setting(format!(
+                "controller.footstep_adaptation_max_step must be in (0, 0.05] m, got {}",
+                c.footstep_adaptation_max_step
             )));
         }
         if !finite(c.pelvis_lateral_offset) {

@@ -391,7 +391,7 @@ fn adapted_footsteps(extra: &str, late: f64, ticks: usize) -> (Vec<(usize, f64)>
 #[test]
 fn footstep_adaptation_aims_a_late_foot_deeper_and_an_early_one_higher_within_its_limits() {
     let z = ControllerSettings::from_toml_str(DEFAULT_SETTINGS).expect("settings").gait_schedule[0].footstep_z.expect("footstep_z");
-    let on = "footstep_adaptation_gain = 0.5\nfootstep_adaptation_band = [0.0, 0.012]\nfootstep_adaptation_limit = [-0.02, 0.005]\n";
+    let on = "footstep_adaptation_gain = 0.5\nfootstep_adaptation_band = [0.0, 0.012]\nfootstep_adaptation_limit = [-0.02, 0.005]\nfootstep_adaptation_max_step = 0.05\n";
     // Landings 30 ms late: each moves that foot's offset by −0.5 · (0.030 − 0.012) = −9 mm (±1 tick
     // of lateness, 0.5 mm), down to the −20 mm limit.
     let (tds, knots) = adapted_footsteps(on, 0.03, 3000);
@@ -403,6 +403,15 @@ fn footstep_adaptation_aims_a_late_foot_deeper_and_an_early_one_higher_within_it
             assert!((o - want).abs() <= 0.0005 * (n + 1) as f64 + 1e-12, "foot {foot}, touchdown {n}: offset {o}, want {want}");
         }
         assert!(offsets.last().is_some_and(|o| (o + 0.02).abs() < 1e-12), "foot {foot} ends at the limit: {offsets:?}");
+    }
+    // With at most 2 mm per touchdown: −2 mm each.
+    let (tds, _) = adapted_footsteps(&on.replace("max_step = 0.05", "max_step = 0.002"), 0.03, 3000);
+    for foot in 0..2 {
+        let offsets: Vec<f64> = tds.iter().filter(|(i, _)| *i == foot).map(|(_, o)| *o).collect();
+        assert!(offsets.len() >= 3, "foot {foot}: {offsets:?}");
+        for (n, o) in offsets.iter().enumerate() {
+            assert!((o + 0.002 * (n + 1) as f64).abs() < 1e-12, "foot {foot}, touchdown {n}: offset {o}");
+        }
     }
     // Each swing aims at the schedule's footstep plus its foot's offset.
     assert!(knots.iter().all(|(_, knot, o)| (knot - (z + o)).abs() < 1e-12));
@@ -422,6 +431,7 @@ fn footstep_adaptation_aims_a_late_foot_deeper_and_an_early_one_higher_within_it
         ("[controller]\nfootstep_adaptation_gain = -0.1\n", "footstep_adaptation_gain"),
         ("[controller]\nfootstep_adaptation_band = [0.02, 0.01]\n", "footstep_adaptation_band"),
         ("[controller]\nfootstep_adaptation_limit = [0.0, -0.02]\n", "footstep_adaptation_limit"),
+        ("[controller]\nfootstep_adaptation_max_step = 0.0\n", "footstep_adaptation_max_step"),
     ] {
         let err = ControllerSettings::from_toml_str(bad).err().map(|e| e.to_string()).unwrap_or_default();
         assert!(err.contains(needle), "{bad:?} gave {err:?}");
