@@ -347,7 +347,7 @@ fn an_overdue_landing_foot_descends_past_its_footstep_and_stops_without_the_sett
 /// offset of that foot).
 #[allow(clippy::type_complexity)]
 fn adapted_footsteps(extra: &str, late: f64, ticks: usize) -> (Vec<(usize, f64)>, Vec<(usize, f64, f64)>) {
-    let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
+    let text = without_line(DEFAULT_SETTINGS, "footstep_adaptation_gain").replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
     let settings = ControllerSettings::from_toml_str(&text).expect("settings");
     let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
     let (q, v) = stand();
