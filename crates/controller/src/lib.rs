@@ -99,11 +99,10 @@ pub struct Controller {
     touchdown_detected: [f64; 2],
     /// Integral of the (sagittal, lateral) speed error in the yaw frame, times the gain (m/s).
     speed_correction: Vector2<f64>,
-    /// Per foot: the footstep height offset of `controller.footstep_adaptation_gain` (m), the
-    /// planned end of the flight before its stance (s), and its sensed contact last tick.
+    /// Per foot: the footstep height offset of `controller.footstep_adaptation_gain` (m) and the
+    /// planned end of the flight before its stance (s).
     footstep_offset: [f64; 2],
     planned_touchdown: [f64; 2],
-    adaptation_contact_last: [bool; 2],
     /// Settling: the other foot (minus pelvis, yaw frame) and the time when settling began.
     settle_from: Vector3<f64>,
     settle_t0: f64,
@@ -233,7 +232,6 @@ impl Controller {
             speed_correction: Vector2::zeros(),
             footstep_offset: [0.0; 2],
             planned_touchdown: [f64::NAN; 2],
-            adaptation_contact_last: [true; 2],
             settle_from: Vector3::zeros(),
             settle_t0: 0.0,
             stand_from: Vector3::repeat(f64::NAN),
@@ -462,7 +460,7 @@ impl Controller {
         self.speed_correction = Vector2::zeros();
         self.footstep_offset = [0.0; 2];
         self.planned_touchdown = [f64::NAN; 2];
-        self.adaptation_contact_last = [true; 2];
+        self.contact_last = [true; 2];
         self.stand_from = Vector3::repeat(f64::NAN);
         self.stand_yaw = f64::NAN;
         self.heading_yaw = f64::NAN;

@@ -44,7 +44,14 @@ impl Controller {
                 + (k.feet[stance_side.index()].z - ground),
         };
         let out = self.fsm.update(t, &gait_in).ok()?;
-        self.adapt_footsteps(t, &out, contacts);
+        // This tick's sensed touchdowns (a foot's contact rising), for the footstep adaptation
+        // and the detected projection window.
+        let touchdowns = contacts.map(|c| {
+            let rising = [c[0] && !self.contact_last[0], c[1] && !self.contact_last[1]];
+            self.contact_last = c;
+            rising
+        });
+        self.adapt_footsteps(t, &out, touchdowns);
 
         // Latch each foot's position relative to the pelvis during its own stance.
         for side in [Side::Left, Side::Right] {
@@ -104,7 +111,6 @@ impl Controller {
         rs.raibert.gains = gp.raibert_gains;
         rs.raibert.stance_duration = gp.stance_duration;
         rs.swing.mid_height = gp.swing_height;
-        rs.raibert.z = footstep_z;
         for side in [Side::Left, Side::Right] {
             let i = side.index();
             let obj = if side == Side::Left { index::LEFT_FOOT } else { index::RIGHT_FOOT };
@@ -156,13 +162,12 @@ impl Controller {
         let (alpha, impact_foot) = match self.settings.controller.projection_window {
             ProjectionWindow::Nominal => (out.blend.alpha, Some(out.blend.side.index())),
             ProjectionWindow::Detected => {
-                if let Some(c) = contacts {
+                if let Some(td) = touchdowns {
                     for i in 0..2 {
-                        if c[i] && !self.contact_last[i] {
+                        if td[i] {
                             self.touchdown_detected[i] = t;
                         }
                     }
-                    self.contact_last = c;
                 }
                 let i = if self.touchdown_detected[0] >= self.touchdown_detected[1] { 0 } else { 1 };
                 let td = self.touchdown_detected[i];
@@ -181,11 +186,12 @@ impl Controller {
     }
 
     /// Footstep depth adaptation (`controller.footstep_adaptation_gain`): at a foot's sensed
-    /// touchdown in its own stance, its lateness e = t − (the clock's planned end of the flight
-    /// before that stance), outside the band, moves that foot's footstep height offset by −gain·e
-    /// (at most `footstep_adaptation_max_step`) within the limits. A flight that contact ended early gives e < 0; a late landing, e > 0.
-    fn adapt_footsteps(&mut self, t: f64, out: &FsmOutput, contacts: Option<[bool; 2]>) {
-        let Some(sensed) = contacts else {
+    /// touchdown (`touchdowns`: this tick's rising contacts) in its own stance, its lateness
+    /// e = t − (the clock's planned end of the flight before that stance), outside the band, moves
+    /// that foot's footstep height offset by −gain·e (at most `footstep_adaptation_max_step`)
+    /// within the limits. A flight that contact ended early gives e < 0; a late landing, e > 0.
+    fn adapt_footsteps(&mut self, t: f64, out: &FsmOutput, touchdowns: Option<[bool; 2]>) {
+        let Some(touchdowns) = touchdowns else {
             return;
         };
         let comp = &self.settings.controller;
@@ -194,7 +200,7 @@ impl Controller {
         }
         for side in [Side::Left, Side::Right] {
             let i = side.index();
-            if sensed[i] && !self.adaptation_contact_last[i] && out.mode.in_contact(side) {
+            if touchdowns[i] && out.mode.in_contact(side) {
                 let lateness = t - self.planned_touchdown[i];
                 if comp.footstep_adaptation_gain > 0.0 && lateness.is_finite() && lateness.abs() < MAX_LATENESS {
                     let [early, late] = comp.footstep_adaptation_band;
@@ -213,7 +219,6 @@ impl Controller {
                 self.planned_touchdown[i] = f64::NAN;
             }
         }
-        self.adaptation_contact_last = sensed;
     }
 }
 

@@ -341,10 +341,10 @@ fn an_overdue_landing_foot_descends_past_its_footstep_and_stops_without_the_sett
     }
 }
 
-/// Runs on the stand pose, `extra` added to the shipped `[controller]` table, with each landing sensed `late` s after the clock starts its stance
-/// (or, with `late` < 0, |late| s into the flight before it, which ends that flight), and returns
-/// per sensed touchdown (foot, footstep offset after it), and every swing tick's (foot, knot z,
-/// offset of that foot).
+/// Runs on the stand pose, `extra` added to the shipped `[controller]` table, with each landing
+/// sensed `late` s after the clock starts its stance (or, with `late` < 0, |late| s into the
+/// flight before it, which ends that flight), and returns per sensed touchdown (foot, footstep
+/// offset after it), and every swing tick's (foot, knot z, offset of that foot).
 #[allow(clippy::type_complexity)]
 fn adapted_footsteps(extra: &str, late: f64, ticks: usize) -> (Vec<(usize, f64)>, Vec<(usize, f64, f64)>) {
     let text = without_line(DEFAULT_SETTINGS, "footstep_adaptation_gain").replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
