@@ -38,13 +38,43 @@ def test_delay_counts_whole_control_ticks_on_top_of_the_realism():
     assert S.build(S.parse("delay=0.002"), 0, 1.0).draws == {"extra_delay_s": 0.002}
 
 
-def test_payload_adds_mass_to_the_pelvis_only():
+def _inertia_about_body_origin(m, b):
+    """The body's rotational inertia about its frame's origin (pelvis frame), from its mass,
+    centre of mass and principal inertia."""
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, m.body_iquat[b])
+    R = R.reshape(3, 3)
+    c = m.body_ipos[b]
+    return R @ np.diag(m.body_inertia[b]) @ R.T + m.body_mass[b] * (c @ c * np.eye(3) - np.outer(c, c))
+
+
+def test_payload_is_a_point_mass_on_the_pelvis_placed_by_the_seed():
+    """The loaded pelvis is the nominal pelvis plus a point mass at the drawn offset: its mass,
+    centre of mass and inertia about the body origin add up (a reference point other than the one
+    the edit used), MuJoCo's own subtree centre of mass agrees, and seeds place it differently
+    within the box."""
     m0 = _nominal()
-    b = S.build(S.parse("payload=5"), seed=0, duration=1.0)
-    assert b.model.body_mass.sum() == pytest.approx(m0.body_mass.sum() + 5.0)
     pelvis = mujoco.mj_name2id(m0, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
-    assert b.model.body_mass[pelvis] == pytest.approx(m0.body_mass[pelvis] + 5.0)
-    assert b.model.body_subtreemass[0] == pytest.approx(m0.body_subtreemass[0] + 5.0)  # mj_setConst ran
+    offsets = []
+    for seed in (0, 1):
+        b = S.build(S.parse("payload=5"), seed=seed, duration=1.0)
+        m, r = b.model, np.array(b.draws["payload_offset"])
+        offsets.append(r)
+        assert np.all(np.abs(r) <= np.array(S.PAYLOAD_BOX)) and np.linalg.norm(r) > 1e-3
+        assert b.model.body_mass.sum() == pytest.approx(m0.body_mass.sum() + 5.0)
+        assert m.body_mass[pelvis] == pytest.approx(m0.body_mass[pelvis] + 5.0)
+        assert b.model.body_subtreemass[0] == pytest.approx(m0.body_subtreemass[0] + 5.0)  # mj_setConst ran
+        p = m0.body_ipos[pelvis] + r
+        expected = _inertia_about_body_origin(m0, pelvis) + 5.0 * (p @ p * np.eye(3) - np.outer(p, p))
+        np.testing.assert_allclose(_inertia_about_body_origin(m, pelvis), expected, atol=1e-9)
+        assert np.all(m.body_inertia[pelvis] > 0)
+        d0, d = mujoco.MjData(m0), mujoco.MjData(m)
+        d0.qpos[:] = d.qpos[:] = m0.key_qpos[0]
+        mujoco.mj_forward(m0, d0)
+        mujoco.mj_forward(m, d)
+        moved = d.subtree_com[0] * m.body_subtreemass[0] - d0.subtree_com[0] * m0.body_subtreemass[0]
+        np.testing.assert_allclose(moved, 5.0 * (d0.xpos[pelvis] + d0.xmat[pelvis].reshape(3, 3) @ p), atol=1e-9)
+    assert np.linalg.norm(offsets[0] - offsets[1]) > 1e-3
 
 
 def test_mass_and_stiffness_scales_are_per_part_within_bounds_and_composable():

@@ -14,8 +14,10 @@ Sources (``SOURCES``; magnitude units in brackets):
 - ``timing`` [s]: FSM clock jitter, piecewise linear with knots every 0.2 s uniform in ±magnitude
   (``terrain.ClockJitter``).
 - ``push`` [N]: horizontal force pulses of this size on the pelvis, 0.1 s long, every 0.5–1.5 s.
-- ``payload`` [kg]: mass added to the pelvis (the floating base's body) at its centre of mass (a
-  point mass: the rotational inertia about the centre of mass is unchanged). Deterministic.
+- ``payload`` [kg]: a point mass added to the pelvis (the floating base's body) at a point drawn
+  uniformly in the box ±``PAYLOAD_BOX`` about the pelvis's centre of mass (a payload is never
+  mounted exactly there): the body's mass, centre of mass and rotational inertia (parallel axes)
+  change with it, so each seed is a different loaded robot.
 - ``mass`` [fraction]: every body's mass and rotational inertia scaled by its own factor, uniform in
   1 ± magnitude (the same factor for a body's mass and inertia, so the body stays physical).
 - ``stiffness`` [fraction]: every spring joint's stiffness (knee and heel springs, ``SPRINGS``)
@@ -61,6 +63,9 @@ SOURCES: dict[str, tuple[int, str]] = {
 }
 #: The control period the ``delay`` source counts in (s).
 TICK = 1e-3
+#: Half-widths (m) of the box about the pelvis's centre of mass, in the pelvis frame, where the
+#: ``payload`` source puts its point mass.
+PAYLOAD_BOX = (0.05, 0.05, 0.05)
 #: Spring joints (the controller's names) whose stiffness ``stiffness`` scales.
 SPRINGS = [f"{j}_{s}" for s in ("left", "right") for j in ("knee_joint", "ankle_spring_joint")]
 
@@ -168,11 +173,36 @@ def _joint(m: mujoco.MjModel, name: str, joint_map: dict | None) -> int:
     return int(JointMap(m, joint_map).ids[JOINTS.index(name)])
 
 
-def apply_payload(m: mujoco.MjModel, kg: float) -> dict:
-    """Adds ``kg`` to the pelvis body's mass (at its centre of mass)."""
+def _skew_inertia(d: np.ndarray) -> np.ndarray:
+    """The inertia of a unit point mass at ``d`` about the origin: |d|² E − d dᵀ."""
+    return float(d @ d) * np.eye(3) - np.outer(d, d)
+
+
+def apply_payload(m: mujoco.MjModel, gen: np.random.Generator, kg: float) -> dict:
+    """Adds a point mass of ``kg`` to the pelvis body at ``r`` from its centre of mass, r uniform
+    in ±``PAYLOAD_BOX`` (pelvis frame). The body's mass, centre of mass (``body_ipos``) and
+    principal inertia (``body_inertia``, ``body_iquat``) become those of the combined body."""
     b = _free_body(m)
-    m.body_mass[b] += kg
-    return {"payload_kg": float(kg), "pelvis_mass": float(m.body_mass[b])}
+    r = gen.uniform(-1.0, 1.0, 3) * np.asarray(PAYLOAD_BOX)
+    M, c = float(m.body_mass[b]), m.body_ipos[b].copy()
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, m.body_iquat[b])
+    R = R.reshape(3, 3)
+    inertia = R @ np.diag(m.body_inertia[b]) @ R.T  # about c, pelvis frame
+    p = c + r
+    total = M + kg
+    c_new = (M * c + kg * p) / total
+    inertia = inertia + M * _skew_inertia(c - c_new) + kg * _skew_inertia(p - c_new)
+    principal, axes = np.linalg.eigh(inertia)
+    if np.linalg.det(axes) < 0:
+        axes[:, 0] = -axes[:, 0]
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, axes.reshape(-1))
+    m.body_mass[b] = total
+    m.body_ipos[b] = c_new
+    m.body_inertia[b] = principal
+    m.body_iquat[b] = q
+    return {"payload_kg": float(kg), "payload_offset": [round(float(x), 9) for x in r], "pelvis_mass": float(total)}
 
 
 def apply_mass(m: mujoco.MjModel, gen: np.random.Generator, mag: float) -> dict:
@@ -298,7 +328,7 @@ def build(sources: Sequence[Sequence], seed: int, duration: float, path=None, jo
     for name, mag in items:
         gen = rng(seed, name, mag)  # "model=x" draws exactly as "mass=x+stiffness=x"
         if name == "payload":
-            draws.update(apply_payload(m, mag))
+            draws.update(apply_payload(m, gen, mag))
         elif name == "mass":
             draws.update(apply_mass(m, gen, mag))
         elif name == "stiffness":
