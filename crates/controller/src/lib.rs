@@ -27,7 +27,7 @@ use thiserror::Error;
 
 pub use log::OBJECTIVE_NAMES;
 pub use record::{ObjectiveRecord, TickRecord};
-pub use settings::{CompositionSettings, ControllerSettings, ObjectiveGains, ProjectionWindow, StandSettings};
+pub use settings::{CompositionSettings, ControllerSettings, MAX_ADAPTATION_AVERAGE, ObjectiveGains, ProjectionWindow, StandSettings};
 
 /// The shipped default settings (`config/controller.toml`).
 pub const DEFAULT_SETTINGS: &str = include_str!("../../../config/controller.toml");
@@ -103,6 +103,8 @@ pub struct Controller {
     /// planned end of the flight before its stance (s).
     footstep_offset: [f64; 2],
     planned_touchdown: [f64; 2],
+    /// Per foot: the lateness of its last touchdowns (s, newest first; NaN: none yet).
+    lateness_history: [[f64; MAX_ADAPTATION_AVERAGE]; 2],
     /// Settling: the other foot (minus pelvis, yaw frame) and the time when settling began.
     settle_from: Vector3<f64>,
     settle_t0: f64,
@@ -232,6 +234,7 @@ impl Controller {
             speed_correction: Vector2::zeros(),
             footstep_offset: [0.0; 2],
             planned_touchdown: [f64::NAN; 2],
+            lateness_history: [[f64::NAN; MAX_ADAPTATION_AVERAGE]; 2],
             settle_from: Vector3::zeros(),
             settle_t0: 0.0,
             stand_from: Vector3::repeat(f64::NAN),
@@ -460,6 +463,7 @@ impl Controller {
         self.speed_correction = Vector2::zeros();
         self.footstep_offset = [0.0; 2];
         self.planned_touchdown = [f64::NAN; 2];
+        self.lateness_history = [[f64::NAN; MAX_ADAPTATION_AVERAGE]; 2];
         self.contact_last = [true; 2];
         self.stand_from = Vector3::repeat(f64::NAN);
         self.stand_yaw = f64::NAN;

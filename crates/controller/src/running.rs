@@ -190,6 +190,8 @@ impl Controller {
     /// e = t − (the clock's planned end of the flight before that stance), outside the band, moves
     /// that foot's footstep height offset by −gain·e (at most `footstep_adaptation_max_step`)
     /// within the limits. A flight that contact ended early gives e < 0; a late landing, e > 0.
+    /// With `footstep_adaptation_average` n > 1, e is the mean of the foot's last n latenesses
+    /// (nothing moves until it has n).
     fn adapt_footsteps(&mut self, t: f64, out: &FsmOutput, touchdowns: Option<[bool; 2]>) {
         let Some(touchdowns) = touchdowns else {
             return;
@@ -201,8 +203,17 @@ impl Controller {
         for side in [Side::Left, Side::Right] {
             let i = side.index();
             if touchdowns[i] && out.mode.in_contact(side) {
-                let lateness = t - self.planned_touchdown[i];
-                if comp.footstep_adaptation_gain > 0.0 && lateness.is_finite() && lateness.abs() < MAX_LATENESS {
+                let now = t - self.planned_touchdown[i];
+                let lateness = if now.is_finite() && now.abs() < MAX_LATENESS {
+                    let history = &mut self.lateness_history[i];
+                    history.rotate_right(1);
+                    history[0] = now;
+                    let recent = &history[..comp.footstep_adaptation_average];
+                    if recent.iter().all(|x| x.is_finite()) { recent.iter().sum::<f64>() / recent.len() as f64 } else { f64::NAN }
+                } else {
+                    f64::NAN
+                };
+                if comp.footstep_adaptation_gain > 0.0 && lateness.is_finite() {
                     let [early, late] = comp.footstep_adaptation_band;
                     let e = if lateness > late {
                         lateness - late

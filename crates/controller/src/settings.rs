@@ -82,7 +82,15 @@ pub struct CompositionSettings {
     /// The most one touchdown moves the offset (m), so that a single stumble does not re-aim every
     /// step after it. Default 0.002.
     pub footstep_adaptation_max_step: f64,
+    /// e is the mean lateness of the foot's last this many touchdowns (1 to
+    /// [`MAX_ADAPTATION_AVERAGE`]). Each foot's landings alternate late and on time from stride
+    /// to stride (lag-1 autocorrelation −0.2 to −0.8 at 2.5 m/s on both models); with 1 the
+    /// offset answers each late one and the next lands earlier still. Default 1.
+    pub footstep_adaptation_average: usize,
 }
+
+/// The most touchdowns `footstep_adaptation_average` can span.
+pub const MAX_ADAPTATION_AVERAGE: usize = 8;
 
 impl Default for CompositionSettings {
     fn default() -> Self {
@@ -101,6 +109,7 @@ impl Default for CompositionSettings {
             footstep_adaptation_band: [0.0, 0.012],
             footstep_adaptation_limit: [-0.02, 0.0],
             footstep_adaptation_max_step: 0.002,
+            footstep_adaptation_average: 1,
         }
     }
 }
@@ -227,6 +236,12 @@ impl ControllerSettings {
         if !(finite(deepest) && finite(highest) && deepest <= highest && deepest >= -0.1 && highest <= 0.1) {
             return Err(ControllerError::Setting(format!(
                 "controller.footstep_adaptation_limit must be [deepest, highest] with deepest <= highest, within ±0.1 m, got [{deepest}, {highest}]"
+            )));
+        }
+        if !(1..=MAX_ADAPTATION_AVERAGE).contains(&c.footstep_adaptation_average) {
+            return Err(ControllerError::Setting(format!(
+                "controller.footstep_adaptation_average must be 1 to {MAX_ADAPTATION_AVERAGE} touchdowns, got {}",
+                c.footstep_adaptation_average
             )));
         }
         if !(finite(c.footstep_adaptation_max_step) && c.footstep_adaptation_max_step > 0.0 && c.footstep_adaptation_max_step <= 0.05) {

@@ -347,6 +347,17 @@ fn an_overdue_landing_foot_descends_past_its_footstep_and_stops_without_the_sett
 /// offset after it), and every swing tick's (foot, knot z, offset of that foot).
 #[allow(clippy::type_complexity)]
 fn adapted_footsteps(extra: &str, late: f64, ticks: usize) -> (Vec<(usize, f64)>, Vec<(usize, f64, f64)>) {
+    let (tds, knots) = adapted_footsteps_alternating(extra, [late, late], ticks);
+    (tds.into_iter().map(|(i, o, _)| (i, o)).collect(), knots)
+}
+
+/// (foot, footstep offset after the landing, the lateness imposed on it).
+type Landing = (usize, f64, f64);
+
+/// As [`adapted_footsteps`], each foot's landing in its n-th stance `late[n % 2]` after the stance starts (or,
+/// with negative values, ending the flight that long in). Touchdowns: (foot, offset after it, the
+/// lateness imposed).
+fn adapted_footsteps_alternating(extra: &str, late: [f64; 2], ticks: usize) -> (Vec<Landing>, Vec<(usize, f64, f64)>) {
     let text = without_line(DEFAULT_SETTINGS, "footstep_adaptation_gain").replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
     let settings = ControllerSettings::from_toml_str(&text).expect("settings");
     let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
@@ -355,14 +366,16 @@ fn adapted_footsteps(extra: &str, late: f64, ticks: usize) -> (Vec<(usize, f64)>
     let (mut mode, mut mode_start, mut running) = (Mode::LeftStance, 0.0, false);
     let (mut touchdowns, mut knots) = (Vec::new(), Vec::new());
     let mut last = [true; 2];
+    let mut landings = [0usize; 2];
     for k in 0..ticks {
         let t = k as f64 * 1e-3;
         let since = t - mode_start;
         let sensed = if !running {
             [true, true]
-        } else if late >= 0.0 {
-            [mode == Mode::LeftStance && since >= late, mode == Mode::RightStance && since >= late]
+        } else if late[0] >= 0.0 {
+            [mode == Mode::LeftStance && since >= late[landings[0] % 2], mode == Mode::RightStance && since >= late[landings[1] % 2]]
         } else {
+            let late = late[0];
             let land = |stance: Mode, flight: Mode| mode == stance || (mode == flight && since >= -late);
             [land(Mode::LeftStance, Mode::RightFlight), land(Mode::RightStance, Mode::LeftFlight)]
         };
@@ -371,7 +384,7 @@ fn adapted_footsteps(extra: &str, late: f64, ticks: usize) -> (Vec<(usize, f64)>
         if running {
             for i in 0..2 {
                 if sensed[i] && !last[i] {
-                    touchdowns.push((i, r.footstep_offset[i]));
+                    touchdowns.push((i, r.footstep_offset[i], late[landings[i] % 2]));
                 }
                 if let Some(s) = r.swing[i] {
                     knots.push((i, s.knots()[2].z, r.footstep_offset[i]));
@@ -381,6 +394,11 @@ fn adapted_footsteps(extra: &str, late: f64, ticks: usize) -> (Vec<(usize, f64)>
         last = sensed;
         if info.mode != mode {
             mode_start = t;
+            match info.mode {
+                Mode::LeftStance => landings[0] += 1,
+                Mode::RightStance => landings[1] += 1,
+                _ => {}
+            }
         }
         mode = info.mode;
         running = info.activity == Activity::Running;
@@ -426,8 +444,33 @@ fn footstep_adaptation_aims_a_late_foot_deeper_and_an_early_one_higher_within_it
     let (tds, _) = adapted_footsteps(on, -0.025, 2000);
     assert!(tds.len() >= 4, "{} touchdowns", tds.len());
     assert!(tds[0].1 > 0.0 && tds[2..].iter().all(|(_, o)| (o - 0.005).abs() < 1e-12), "{tds:?}");
+    // Landings alternating 30 ms late and on time: each landing alone, every late one moves the
+    // offset −0.5 · (0.030 − 0.012) = −9 mm and the on-time ones hold it; averaged over 2, each
+    // landing from the second on moves it by −0.5 · (0.015 − 0.012) = −1.5 mm.
+    let on_avg = on.replace("max_step = 0.05", "max_step = 0.05\nfootstep_adaptation_average = 2");
+    for (text, n_avg) in [(on.to_string(), 1), (on_avg, 2)] {
+        let (tds, _) = adapted_footsteps_alternating(&text, [0.03, 0.0], 3000);
+        for foot in 0..2 {
+            let mine: Vec<(f64, f64)> = tds.iter().filter(|(i, _, _)| *i == foot).map(|(_, o, l)| (*o, *l)).collect();
+            assert!(mine.len() >= 4 && mine.iter().any(|(_, l)| *l > 0.0), "foot {foot}: {mine:?}");
+            let mut want = 0.0_f64;
+            for n in 0..mine.len() {
+                if n + 1 >= n_avg {
+                    let mean = mine[n + 1 - n_avg..=n].iter().map(|(_, l)| l).sum::<f64>() / n_avg as f64;
+                    want = (want - 0.5 * (mean - 0.012).max(0.0)).max(-0.02);
+                }
+                let o = mine[n].0;
+                assert!((o - want).abs() <= 0.0005 * (n + 1) as f64 + 1e-12, "{text:?} foot {foot}, landing {n}: offset {o}, want {want}");
+            }
+            if n_avg == 2 {
+                assert!((mine[2].0 - (-0.003)).abs() < 0.001, "averaged: −1.5 mm per landing, {mine:?}");
+            }
+        }
+    }
     // Bad settings are named.
     for (bad, needle) in [
+        ("[controller]\nfootstep_adaptation_average = 0\n", "footstep_adaptation_average"),
+        ("[controller]\nfootstep_adaptation_average = 9\n", "footstep_adaptation_average"),
         ("[controller]\nfootstep_adaptation_gain = -0.1\n", "footstep_adaptation_gain"),
         ("[controller]\nfootstep_adaptation_band = [0.02, 0.01]\n", "footstep_adaptation_band"),
         ("[controller]\nfootstep_adaptation_limit = [0.0, -0.02]\n", "footstep_adaptation_limit"),
