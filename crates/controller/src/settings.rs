@@ -83,9 +83,9 @@ pub struct CompositionSettings {
     /// step after it. Default 0.002.
     pub footstep_adaptation_max_step: f64,
     /// e is the mean lateness of the foot's last this many touchdowns (1 to
-    /// [`MAX_ADAPTATION_AVERAGE`]). Each foot's landings alternate late and on time from stride
-    /// to stride (lag-1 autocorrelation −0.2 to −0.8 at 2.5 m/s on both models); with 1 the
-    /// offset answers each late one and the next lands earlier still. Default 1.
+    /// [`MAX_ADAPTATION_AVERAGE`]). On the estimate, each foot's landings alternate late and on
+    /// time from stride to stride (lag-1 autocorrelation −0.2 to −0.8 at 2.5 m/s on both models);
+    /// with 1 the offset answers each late one. Default 1.
     pub footstep_adaptation_average: usize,
 }
 
