@@ -11,6 +11,7 @@
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use crate::Iekf;
+use crate::ekf::translate_covariance;
 use crate::error::{EkfStatus, MeasurementFault};
 use crate::state::{CONTACT, Covariance, DIM, ErrorVector, GYRO_BIAS, ImuState, MAX_CONTACTS, POS, ROT, VEL};
 
@@ -195,12 +196,22 @@ impl Iekf {
             x.retract(&delta);
             p = p_new;
         }
+        let mut shift = Vector3::zeros();
         for i in 0..MAX_CONTACTS {
             if !x.active[i] && feet[i].in_contact {
                 augment_contact(&mut x, &mut p, i, &feet[i]);
                 let g = self.settings.ground_height_std;
-                if g > 0.0 && !ground_update(&mut x, &mut p, i, self.settings.ground_height, g) {
-                    return EkfStatus::NumericalFailure;
+                if g > 0.0 {
+                    if self.settings.ground_prior_at_contact {
+                        // Origin under the new contact: the prior's rotation column vanishes.
+                        let c = Vector3::new(x.contacts[i].x, x.contacts[i].y, 0.0);
+                        p = translate_covariance(&p, &x.active, &c);
+                        x.translate(&(-c));
+                        shift += c;
+                    }
+                    if !ground_update(&mut x, &mut p, i, self.settings.ground_height, g) {
+                        return EkfStatus::NumericalFailure;
+                    }
                 }
             }
         }
@@ -209,6 +220,7 @@ impl Iekf {
         }
         self.state = x;
         self.cov = p;
+        self.origin += shift;
         EkfStatus::Ok
     }
 }

@@ -109,6 +109,14 @@ pub struct EkfSettings {
     /// drift: 35 mm RMS after 237 m at 2.5 m/s with a fixed frame (docs/experiments.md,
     /// "Estimator height drift"). Outputs are in the world frame either way. Default 1.
     pub recenter_distance: f64,
+    /// Apply the flat-ground prior in a frame whose origin is under the new contact (true), where
+    /// the left-out rotation column [d̂_y, −d̂_x, 0] is exactly zero, instead of in the filter's
+    /// current frame (false), where it is the contact's horizontal distance from the origin.
+    /// That distance runs up to `recenter_distance` and back at the recentering rate, and the
+    /// prior's correction of the velocity with it: at 2.5 m/s the velocity error then beat at
+    /// the difference of the recentering (2.4 Hz) and step (3.2 Hz) rates. The filter's frame
+    /// stays at the contact afterwards. Default false.
+    pub ground_prior_at_contact: bool,
     /// Contact detection.
     pub contact: ContactSettings,
 }
@@ -138,6 +146,7 @@ impl Default for EkfSettings {
             ground_height_std: 0.0,
             ground_height: 0.0,
             recenter_distance: 1.0,
+            ground_prior_at_contact: false,
             contact: ContactSettings::default(),
         }
     }

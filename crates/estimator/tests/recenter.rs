@@ -167,3 +167,48 @@ fn with_a_moving_frame_the_estimate_does_not_depend_on_where_the_robot_is() {
     assert!(d_moving < 1e-9, "{d_moving}");
     assert!(d_fixed > 0.1, "{d_fixed}");
 }
+
+/// The flat-ground prior at a touchdown, on a filter far from its frame's origin and on the same
+/// filter recentered (the same world estimate and covariance, another frame). Applied at the
+/// contact (`ground_prior_at_contact`), where its left-out rotation column vanishes, the two give
+/// the same world estimate and covariance; applied in each filter's own frame, they do not (the
+/// left-out column is the contact's lever from the origin, here tens of metres).
+#[test]
+fn the_ground_prior_at_the_contact_does_not_depend_on_the_frame() {
+    let mut spread = [0.0; 2];
+    for (k, at_contact) in [true, false].into_iter().enumerate() {
+        let settings =
+            EkfSettings { ground_height_std: 0.006, ground_prior_at_contact: at_contact, recenter_distance: 0.0, ..EkfSettings::default() };
+        let mut x = far_state();
+        x.active = [false, true];
+        x.contacts[0] = Vector3::zeros();
+        let mut p = sample_covariance(0.7);
+        for i in 9..12 {
+            for j in 0..21 {
+                p[(i, j)] = 0.0;
+                p[(j, i)] = 0.0;
+            }
+        }
+        let mut fixed = Iekf::new(settings).unwrap();
+        assert_eq!(fixed.set_state(x, p), EkfStatus::Ok);
+        let mut moved = fixed.clone();
+        moved.recenter();
+        let landing = Vector3::new(0.25, 0.12, -0.93);
+        let keep = ContactMeasurement {
+            in_contact: true,
+            p_rel: x.rotation.transpose() * (x.contacts[1] - x.position),
+            cov: Matrix3::identity() * 1e-5,
+        };
+        let land = ContactMeasurement { in_contact: true, p_rel: landing, cov: Matrix3::identity() * 1e-5 };
+        for ekf in [&mut fixed, &mut moved] {
+            assert_eq!(ekf.correct(&[land, keep]), EkfStatus::Ok);
+        }
+        let (a, b) = (fixed.state(), moved.state());
+        assert!(a.active[0] && b.active[0]);
+        let dx = (a.position - b.position).amax().max((a.velocity - b.velocity).amax()).max((a.contacts[0] - b.contacts[0]).amax());
+        let dp = (fixed.covariance() - moved.covariance()).amax();
+        spread[k] = dx.max(dp);
+    }
+    assert!(spread[0] < 1e-9, "at the contact: the frames differ by {}", spread[0]);
+    assert!(spread[1] > 1e-6, "in the filter's frame the prior depends on it: {}", spread[1]);
+}

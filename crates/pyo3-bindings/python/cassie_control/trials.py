@@ -296,6 +296,7 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
     fb = {k: np.full(n, np.nan) for k in ("foot_raw", "foot", "pelvis_raw", "pelvis")}
     u_cmd, u_app, lim = np.zeros((n, 10)), np.zeros((n, 10)), np.zeros((n, 10))
     v_true, v_est = np.zeros((n, 3)), np.zeros((n, 3))
+    pelvis_z = np.zeros(n)
     qdot = np.zeros((n, 10))  # motor-joint rates (true state), for the 16 rad/s bound
     st: dict = {"k": 0}
 
@@ -306,6 +307,7 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
         st["dof"] = np.array([m.jnt_dofadr[m.actuator_trnid[a, 0]] for a in act])
         free = [j for j in range(m.njnt) if m.jnt_type[j] == 0]
         st["base_v"] = int(m.jnt_dofadr[free[0]])
+        st["base_q"] = int(m.jnt_qposadr[free[0]])
         try:
             from .realism import MotorModel
             st["motors"] = MotorModel.from_model(m, act)
@@ -327,6 +329,7 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
         u_app[k] = d.ctrl[st["act"]] * st["gear"]
         lim[k] = st["motors"].limit(d.qvel[st["dof"]]) if st["speed_limit"] else st["static"]
         v_true[k] = d.qvel[st["base_v"]:st["base_v"] + 3]
+        pelvis_z[k] = d.qpos[st["base_q"] + 2]
         qdot[k] = d.qvel[st["dof"]]
         if observer is not None:
             v_est[k] = observer.v_est[:3]
@@ -358,7 +361,9 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
         out.update(M.velocity_error_metrics(t_arr, v_true[:k], v_est[:k], tds, window, WARMUP))
     if trace:
         out["trace"] = {"t": t_arr.tolist(), "mode": mode.tolist(), "alpha": alpha.tolist(), "warmup": WARMUP,
-                        "contact": contact.tolist(), **{key: x.tolist() for key, x in fb.items()}}
+                        "contact": contact.tolist(), "pelvis_z": pelvis_z.tolist(), "v_true": v_true.tolist(),
+                        "v_est": v_est.tolist() if observer is not None else None,
+                        **{key: x.tolist() for key, x in fb.items()}}
     return out
 
 
