@@ -1,9 +1,10 @@
 """State estimation during running (issue 6): the open-loop 20 s run (controller on the true
 state, the estimator on noisy simulated IMU + encoders alongside) and the closed-loop 30 s run
-(controller on the estimate), both at 1.0 m/s; rewrites the ``estimation`` section of
-docs/experiments.md (only that section; ``--no-write`` just prints it).
+(controller on the estimate), both at 1.0 m/s (``--speed``); rewrites the ``estimation`` section
+of docs/experiments.md (only that section; ``--no-write`` just prints it).
 
     .venv/bin/python benchmarks/estimation.py [--open-duration 20] [--closed-duration 30] [--seed 0]
+    .venv/bin/python benchmarks/estimation.py --speed 2.5 --estimator-settings FILE --no-write
 """
 
 from __future__ import annotations
@@ -19,12 +20,12 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "experiments.md"
 START, END = "<!-- estimation:start -->", "<!-- estimation:end -->"
 
 
-def run(closed: bool, duration: float, seed: int):
-    from cassie_control.estimation import EstimatorObserver
+def run(closed: bool, duration: float, seed: int, speed: float = 1.0, settings: str | None = None):
+    from cassie_control.estimation import MUJOCO_SETTINGS, EstimatorObserver
     from cassie_control.sim import simulate
 
-    obs = EstimatorObserver(noise=True, seed=seed, feed_estimate=closed)
-    r = simulate(duration=duration, speed=1.0, observer=obs)
+    obs = EstimatorObserver(noise=True, seed=seed, feed_estimate=closed, settings_toml=settings or MUJOCO_SETTINGS)
+    r = simulate(duration=duration, speed=speed, observer=obs)
     return r, obs.summary()
 
 
@@ -33,7 +34,8 @@ def section(args, open_run, closed_run) -> str:
 
     cmd = "python benchmarks/estimation.py" + "".join(
         f" --{k} {v}" for k, v in (("open-duration", args.open_duration), ("closed-duration", args.closed_duration),
-                                    ("seed", args.seed)))
+                                    ("seed", args.seed))) + (f" --speed {args.speed}" if args.speed != 1.0 else "") + (
+        f" --estimator-settings {args.estimator_settings}" if args.estimator_settings else "")
     rows = []
     for label, (r, s) in (("open loop (true state to the controller)", open_run),
                           ("closed loop (estimate to the controller)", closed_run)):
@@ -44,7 +46,7 @@ def section(args, open_run, closed_run) -> str:
     s_open = open_run[1]
     return "\n".join([
         START,
-        f"Command: `{cmd}` ({datetime.date.today().isoformat()}; speed 1.0 m/s from the stand keyframe, MuJoCo 2 kHz, "
+        f"Command: `{cmd}` ({datetime.date.today().isoformat()}; speed {args.speed:g} m/s from the stand keyframe, MuJoCo 2 kHz, "
         "controller 1 kHz, the estimator at 2 kHz through `cassie_control.estimation.EstimatorObserver`; errors over the "
         "whole run, every 2 kHz sample, estimate vs MuJoCo's state at the same instant).",
         "",
@@ -84,11 +86,14 @@ def main() -> int:
     ap.add_argument("--open-duration", type=float, default=20.0)
     ap.add_argument("--closed-duration", type=float, default=30.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--speed", type=float, default=1.0, help="commanded speed (m/s)")
+    ap.add_argument("--estimator-settings", type=Path, help="estimator TOML (default config/estimator.toml)")
     ap.add_argument("--no-write", action="store_true", help="print the section, do not touch docs/experiments.md")
     args = ap.parse_args()
+    settings = args.estimator_settings.read_text() if args.estimator_settings else None
     with ProcessPoolExecutor(2) as pool:
-        fo = pool.submit(run, False, args.open_duration, args.seed)
-        fc = pool.submit(run, True, args.closed_duration, args.seed)
+        fo = pool.submit(run, False, args.open_duration, args.seed, args.speed, settings)
+        fc = pool.submit(run, True, args.closed_duration, args.seed, args.speed, settings)
         open_run, closed_run = fo.result(), fc.result()
     new = section(args, open_run, closed_run)
     print(new)

@@ -12,7 +12,7 @@ uncertainty source). Over the steps after `--after` s:
   1–4 steps;
 - with the estimator (`--state est` or `robot`): the velocity estimate's error, forward (x) and
   vertical (z), in a band ±0.2 Hz about a quarter of the step rate and about the step rate (rms,
-  m/s), and the strongest frequency of the forward error between 0.2 and 8 Hz.
+  m/s), its mean (x, y, z), and the strongest frequency of the forward error between 0.2 and 8 Hz.
 
 One JSON line per trial.
 
@@ -89,6 +89,7 @@ def analyse(tr: dict, after: float) -> dict:
         rate = 1.0 / float(np.median(np.diff(t)))
         step = 1.0 / float(np.median(np.diff(t[[k for k in starts if t[k] >= after]])))
         out["step_rate_hz"] = round(step, 3)
+        out["v_error_mean"] = [round(float(x), 4) for x in err.mean(axis=0)]
         for axis, name in ((0, "x"), (2, "z")):
             out[f"v_error_{name}_quarter_step"] = round(band_rms(err[:, axis], rate, step / 4 - 0.2, step / 4 + 0.2), 5)
             out[f"v_error_{name}_step"] = round(band_rms(err[:, axis], rate, step - 0.2, step + 0.2), 5)
