@@ -280,6 +280,7 @@ impl Controller {
                 rest_length: s.controller.rest_length,
                 swing_height: s.references.swing.mid_height,
                 footstep_z: None,
+                speed_integral_gain: None,
             },
             |sch| sch.at(vx),
         );

@@ -94,7 +94,7 @@ impl Controller {
         refs[index::PELVIS_ROTATION].ydot = heading.angular_velocity;
         // Swing feet: Raibert footstep (eq. 15) and a 3-knot spline from the liftoff position.
         let v_world = Vector2::new(v[0], v[1]);
-        let k_i = comp.speed_integral_gain;
+        let k_i = [gp.speed_integral_gain.unwrap_or(comp.speed_integral_gain[0]), comp.speed_integral_gain[1]];
         let lim = comp.speed_integral_limit;
         let cmd_v = Vector2::new(cmd.vx, cmd.vy);
         let ramping = self.filter.ramping();

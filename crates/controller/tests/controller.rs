@@ -239,6 +239,51 @@ fn the_speed_integral_is_bounded_while_ramping_and_saturates_at_its_limit() {
     assert_eq!(last, 0.25, "the correction did not saturate at speed_integral_limit");
 }
 
+/// Slope (m/s per s) of the speed correction over ticks 2200–2500, and the mean
+/// commanded speed there, with the robot held on the stand pose under a 0.5 m/s command.
+fn speed_correction_slope(text: &str) -> (f64, f64) {
+    let settings = ControllerSettings::from_toml_str(text).expect("settings");
+    let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
+    let (q, v) = stand();
+    let go = Command { vx: 0.5, vy: 0.0, yaw_rate: 0.0 };
+    let (mut c0, mut c1, mut cmd) = (0.0, 0.0, 0.0);
+    for k in 0..=2500 {
+        c.step(k as f64 * 1e-3, &q, &v, go, None);
+        let r = c.record();
+        if k == 2200 {
+            c0 = r.speed_correction[0];
+        }
+        if k >= 2200 {
+            cmd += r.command[0] / 301.0;
+        }
+        c1 = r.speed_correction[0];
+    }
+    ((c1 - c0) / 0.3, cmd)
+}
+
+/// The schedule's `speed_integral_gain` column, where given, is the sagittal gain: the correction
+/// grows at the row's gain × the error (the whole command, the robot held still), and at the
+/// controller's `speed_integral_gain[0]` without the column.
+#[test]
+fn the_schedules_speed_integral_gain_is_the_integrals_gain() {
+    // Without the delay compensation the held robot's speed is 0: the error is the command.
+    let base = without_line(&without_line(DEFAULT_SETTINGS, "speed_integral_gain"), "delay_compensation").replacen(
+        "[controller]\n",
+        "[controller]\nspeed_integral_gain = [1.0, 0.0]\ndelay_compensation = 0.0\n",
+        1,
+    );
+    let (slope, cmd) = speed_correction_slope(&base);
+    assert!(cmd > 0.45 && (slope - cmd).abs() < 0.02 * cmd, "without the column: slope {slope}, command {cmd}");
+    let rows = base.matches("swing_height = ").count();
+    assert!(rows >= 2, "the shipped schedule has {rows} rows");
+    let with = base.replace("swing_height = ", "speed_integral_gain = 0.25\nswing_height = ");
+    let (slope, cmd) = speed_correction_slope(&with);
+    assert!((slope - 0.25 * cmd).abs() < 0.02 * 0.25 * cmd, "with the column at 0.25: slope {slope}, command {cmd}");
+    let bad = with.replacen("speed_integral_gain = 0.25\n", "", 1);
+    let err = ControllerSettings::from_toml_str(&bad).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(err.contains("speed_integral_gain"), "{err}");
+}
+
 /// The Raibert setting's z, and the swing splines' target heights (m, relative to the pelvis)
 /// over 1.5 s of running on the stand pose, with the shipped schedule's `footstep_z` column set
 /// to `z` in every row, or removed (`None`: the Raibert setting's z).

@@ -1,5 +1,5 @@
 //! The speed-scheduled gait: stance and flight durations, Raibert gains, pelvis height, swing
-//! apex and footstep height as functions of the commanded sagittal speed, by linear
+//! apex, footstep height and speed-integral gain as functions of the commanded sagittal speed, by linear
 //! interpolation in a table.
 
 use serde::Deserialize;
@@ -33,6 +33,10 @@ pub struct GaitPoint {
     /// the foot after the clock has started the stance.
     #[serde(default)]
     pub footstep_z: Option<f64>,
+    /// Gain of the sagittal speed integral (1/s), as the controller's `speed_integral_gain[0]`;
+    /// `None` (the column left out): that setting. Given in every row or in none.
+    #[serde(default)]
+    pub speed_integral_gain: Option<f64>,
 }
 
 impl GaitPoint {
@@ -46,6 +50,7 @@ impl GaitPoint {
             rest_length: l(self.rest_length, other.rest_length),
             swing_height: l(self.swing_height, other.swing_height),
             footstep_z: self.footstep_z.zip(other.footstep_z).map(|(a, b)| l(a, b)),
+            speed_integral_gain: self.speed_integral_gain.zip(other.speed_integral_gain).map(|(a, b)| l(a, b)),
         }
     }
 
@@ -69,6 +74,11 @@ impl GaitPoint {
                 field: "gait_schedule.footstep_z",
                 reason: "must be in [-1.2, -0.5] m (below the pelvis)",
             });
+        }
+        if let Some(k) = self.speed_integral_gain
+            && !(k.is_finite() && (0.0..=10.0).contains(&k))
+        {
+            return Err(FsmError::InvalidSetting { field: "gait_schedule.speed_integral_gain", reason: "must be in [0, 10] 1/s" });
         }
         if self.rest_length > 1.1 || self.stance_duration > 1.0 || self.flight_duration > 0.3 {
             return Err(FsmError::InvalidSetting {
@@ -102,6 +112,12 @@ impl GaitSchedule {
         }
         if rows.iter().any(|r| r.footstep_z.is_some()) && rows.iter().any(|r| r.footstep_z.is_none()) {
             return Err(FsmError::InvalidSetting { field: "gait_schedule.footstep_z", reason: "must be given in every row or in none" });
+        }
+        if rows.iter().any(|r| r.speed_integral_gain.is_some()) && rows.iter().any(|r| r.speed_integral_gain.is_none()) {
+            return Err(FsmError::InvalidSetting {
+                field: "gait_schedule.speed_integral_gain",
+                reason: "must be given in every row or in none",
+            });
         }
         if rows.windows(2).any(|w| w[1].speed <= w[0].speed) {
             return Err(FsmError::InvalidSetting { field: "gait_schedule.speed", reason: "rows must be in strictly increasing speed" });

@@ -12,6 +12,7 @@ fn row(speed: f64, ts: f64, tf: f64, l0: f64) -> GaitPoint {
         rest_length: l0,
         swing_height: 0.1,
         footstep_z: None,
+        speed_integral_gain: None,
     }
 }
 
@@ -53,5 +54,21 @@ fn footstep_heights_interpolate_and_must_be_in_every_row() {
     assert!(err(&[z(0.0, -0.875), row(1.0, 0.3, 0.1, 0.85)]).contains("every row or in none"));
     for bad in [f64::NAN, 0.1, -1.5] {
         assert!(err(&[z(0.0, bad)]).contains("footstep_z"), "{bad}");
+    }
+}
+
+#[test]
+fn speed_integral_gains_interpolate_and_must_be_in_every_row() {
+    let k = |speed, k| GaitPoint { speed_integral_gain: Some(k), ..row(speed, 0.25, 0.1, 0.9) };
+    let s = GaitSchedule::new(&[k(0.0, 0.5), k(2.0, 0.5), k(2.5, 0.25), k(3.0, 0.5)]).unwrap();
+    assert_eq!(s.at(1.0).speed_integral_gain, Some(0.5));
+    assert!((s.at(2.25).speed_integral_gain.unwrap() - 0.375).abs() < 1e-12);
+    assert!((s.at(2.75).speed_integral_gain.unwrap() - 0.375).abs() < 1e-12);
+    assert_eq!(s.at(9.0).speed_integral_gain, Some(0.5));
+    assert_eq!(GaitSchedule::new(&[row(0.0, 0.3, 0.1, 0.85)]).unwrap().at(0.5).speed_integral_gain, None);
+    let err = |rows: &[GaitPoint]| GaitSchedule::new(rows).unwrap_err().to_string();
+    assert!(err(&[k(0.0, 0.5), row(1.0, 0.3, 0.1, 0.85)]).contains("every row or in none"));
+    for bad in [f64::NAN, -0.1, 11.0] {
+        assert!(err(&[k(0.0, bad)]).contains("speed_integral_gain"), "{bad}");
     }
 }
