@@ -5,8 +5,8 @@ One trial of the trial harness per (seed, condition): `trials.run_trial` with it
 is the same run as in `python -m cassie_control trials` (the hardware-like simulation, no
 uncertainty source). Over the steps after `--after` s:
 
-- lateness of each landing: the foot's first MuJoCo contact minus the clock's start of its stance
-  (ms); its mean, s.d. and lag-1 autocorrelation over that foot's landings (negative: the foot
+- lateness of each landing: the foot's touchdown (`metrics.touchdowns`, MuJoCo contact) minus the
+  clock's start of its stance (ms); its mean, s.d. and lag-1 autocorrelation over that foot's landings (negative: the foot
   lands late and on time in turn);
 - apex: the pelvis's highest z in each flight (true state); its s.d. and autocorrelation at lags
   1–4 steps;
@@ -29,7 +29,7 @@ import json
 
 import numpy as np
 
-from cassie_control import trials
+from cassie_control import metrics, trials
 
 #: Stance modes of the tick record and the foot that lands in each.
 STANCE = {0: 0, 2: 1}
@@ -58,6 +58,7 @@ def analyse(tr: dict, after: float) -> dict:
     n = int(np.flatnonzero(t > 0)[-1]) + 1 if np.any(t > 0) else 0  # ticks run (a fall ends it)
     t, mode, contact, pz = t[:n], mode[:n], contact[:n], pz[:n]
     starts = [k for k in range(1, len(t)) if mode[k] != mode[k - 1] and int(mode[k]) in STANCE]
+    landed = [np.asarray(x) for x in metrics.touchdowns(t, contact)]
     late: dict[int, list[float]] = {0: [], 1: []}
     apex = []
     for j, k in enumerate(starts[1:], 1):
@@ -66,13 +67,10 @@ def analyse(tr: dict, after: float) -> dict:
         side = STANCE[int(mode[k])]
         end = starts[j + 1] if j + 1 < len(starts) else len(t)
         k0 = max(starts[j - 1], k - 60)
-        # The landing: the first contact after the foot was last in the air.
-        air = np.flatnonzero(~contact[k0:end, side])
-        if len(air) == 0:
-            continue
-        down = np.flatnonzero(contact[k0 + air[0]:end, side])
-        if len(down):
-            late[side].append(1e3 * (t[k0 + air[0] + down[0]] - t[k]))
+        # The landing: the foot's first touchdown from 60 ms before its stance to the next one.
+        td = landed[side][(landed[side] >= t[k0]) & (landed[side] <= t[end - 1])]
+        if len(td):
+            late[side].append(1e3 * (td[0] - t[k]))
         apex.append(pz[starts[j - 1]:k].max())
     out: dict = {"steps": len(apex)}
     if len(apex) > 4:

@@ -173,7 +173,7 @@ def _joint(m: mujoco.MjModel, name: str, joint_map: dict | None) -> int:
     return int(JointMap(m, joint_map).ids[JOINTS.index(name)])
 
 
-def _skew_inertia(d: np.ndarray) -> np.ndarray:
+def _point_inertia(d: np.ndarray) -> np.ndarray:
     """The inertia of a unit point mass at ``d`` about the origin: |d|² E − d dᵀ."""
     return float(d @ d) * np.eye(3) - np.outer(d, d)
 
@@ -192,7 +192,7 @@ def apply_payload(m: mujoco.MjModel, gen: np.random.Generator, kg: float) -> dic
     p = c + r
     total = M + kg
     c_new = (M * c + kg * p) / total
-    inertia = inertia + M * _skew_inertia(c - c_new) + kg * _skew_inertia(p - c_new)
+    inertia = inertia + M * _point_inertia(c - c_new) + kg * _point_inertia(p - c_new)
     principal, axes = np.linalg.eigh(inertia)
     if np.linalg.det(axes) < 0:
         axes[:, 0] = -axes[:, 0]
