@@ -5,7 +5,8 @@ in config/controller.toml was tuned with.
 Per (model, speed): fell / time to fall and why, mean speed over the last half of the run (after
 the command ramp), strides with a flight phase, the peak rate of each motor joint from standing
 on (the binary trips at 20 rad/s), and the longest run of ticks with a motor at its commanded
-torque limit. One JSON line each, then a table.
+torque limit, and the speed integral's mean correction over the last half. One JSON line each,
+then a table.
 
     .venv/bin/python benchmarks/gait_eval.py --speeds 0,1,2,3 --duration 20
     .venv/bin/python benchmarks/gait_eval.py --set gait.stance_duration=0.3 --models ours,menagerie
@@ -91,7 +92,7 @@ def edit_rows(text: str, edits: list[str]) -> str:
 def evaluate(job: dict) -> dict:
     model, jm = MODELS[job["model"]]
     joint_map = tomllib.loads(Path(jm).read_text()) if jm else None
-    rates, torques, vx = [], [], []
+    rates, torques, vx, corr = [], [], [], []
     stop_at = job.get("stop_at")
     activity = [""]
 
@@ -103,6 +104,7 @@ def evaluate(job: dict) -> dict:
         rates.append(np.abs(r["v"][6:][MOTOR_V]))
         torques.append(np.abs(r["u"]))
         vx.append(r["v"][0])
+        corr.append(r["speed_correction"][0])
 
     realism = Realism.ideal() if job["realism"] == "ideal" else Realism.hardware()
     res = simulate(duration=job["duration"], speed=job["speed"], settings=job["settings"], model=str(model) if model else None,
@@ -118,6 +120,9 @@ def evaluate(job: dict) -> dict:
         "peak_rate": {n: round(float(R[:, i].max()), 1) for i, n in enumerate(MOTOR_NAMES)} if len(R) else {},
         "max_rate": round(float(R.max()), 1) if len(R) else math.nan,
         "limit_run": int(max(longest_run(at[:, i]) for i in range(10))) if len(U) else 0,
+        # The speed integral's sagittal correction, mean over the run's last half (m/s): what a
+        # schedule's speed_feedforward column would supply at this speed.
+        "correction": round(float(np.mean(corr[len(corr) // 2:])), 3) if corr else math.nan,
         "stop_at": stop_at, "stood": None if stop_at is None else bool(not res.fell and activity[0] == "standing"),
     }
 

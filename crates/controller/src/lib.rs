@@ -281,6 +281,7 @@ impl Controller {
                 swing_height: s.references.swing.mid_height,
                 footstep_z: None,
                 speed_integral_gain: None,
+                speed_feedforward: None,
             },
             |sch| sch.at(vx),
         );

@@ -106,7 +106,10 @@ impl Controller {
             let bound = if ramping[a] { (comp.speed_integral_ramp_fraction * cmd_v[a].abs()).min(lim) } else { lim };
             self.speed_correction[a] = (self.speed_correction[a] + k_i[a] * err * dt).clamp(-bound, bound);
         }
-        let v_des = cmd_v + self.speed_correction;
+        // The schedule's feedforward, along the command (none at a zero command).
+        let direction = if cmd.vx == 0.0 { 0.0 } else { cmd.vx.signum() };
+        let feedforward = Vector2::new(gp.speed_feedforward.unwrap_or(0.0) * direction, 0.0);
+        let v_des = cmd_v + feedforward + self.speed_correction;
         let mut rs = self.settings.references;
         rs.raibert.gains = gp.raibert_gains;
         rs.raibert.stance_duration = gp.stance_duration;

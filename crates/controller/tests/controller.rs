@@ -284,6 +284,51 @@ fn the_schedules_speed_integral_gain_is_the_integrals_gain() {
     assert!(err.contains("speed_integral_gain"), "{err}");
 }
 
+/// The swing splines' footstep knots x (m, pelvis yaw frame) over 2 s of a 0.3 m/s command on the
+/// held stand pose, without the speed integral or the delay compensation, with the schedule's
+/// `speed_feedforward` column at `ff` in every row, or left out.
+fn footstep_knots_x(ff: Option<f64>) -> Vec<f64> {
+    let base = without_line(&without_line(DEFAULT_SETTINGS, "speed_integral_gain"), "delay_compensation").replacen(
+        "[controller]\n",
+        "[controller]\nspeed_integral_gain = [0.0, 0.0]\ndelay_compensation = 0.0\n",
+        1,
+    );
+    let text = match ff {
+        Some(f) => base.replace("swing_height = ", &format!("speed_feedforward = {f}\nswing_height = ")),
+        None => base,
+    };
+    let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), ControllerSettings::from_toml_str(&text).expect("settings"))
+        .expect("controller");
+    let (q, v) = stand();
+    c.request(fsm::GaitRequest::Run);
+    let mut xs = Vec::new();
+    for k in 0..2000 {
+        c.step(k as f64 * 1e-3, &q, &v, Command { vx: 0.3, vy: 0.0, yaw_rate: 0.0 }, None);
+        xs.extend(c.record().swing.iter().flatten().map(|s| s.knots()[2].x));
+    }
+    xs
+}
+
+/// The schedule's `speed_feedforward` is added to the velocity the Raibert footstep sees: with
+/// the robot held still the footstep moves back by the Raibert speed gain × the feedforward
+/// (eq. 15), tick for tick; a column missing from a row is named.
+#[test]
+fn the_schedules_speed_feedforward_moves_the_footstep_by_the_raibert_gain() {
+    let without = footstep_knots_x(None);
+    let with = footstep_knots_x(Some(0.2));
+    assert!(without.len() > 500 && with.len() == without.len(), "the gait swings: {} {}", without.len(), with.len());
+    let k_v = 0.3; // the shipped schedule's Raibert speed gain in every row
+    let moved = with.iter().zip(&without).filter(|(a, b)| (*a - *b + k_v * 0.2).abs() < 1e-9).count();
+    assert!(moved > with.len() * 9 / 10, "{moved} of {} footsteps moved by -k_v x 0.2", with.len());
+    let text = DEFAULT_SETTINGS.replace("swing_height = ", "speed_feedforward = 0.2\nswing_height = ");
+    let bad = text.replacen("speed_feedforward = 0.2\n", "", 1);
+    let err = ControllerSettings::from_toml_str(&bad).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(err.contains("speed_feedforward"), "{err}");
+    let bad = text.replacen("speed_feedforward = 0.2", "speed_feedforward = -0.1", 1);
+    let err = ControllerSettings::from_toml_str(&bad).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(err.contains("speed_feedforward"), "{err}");
+}
+
 /// The Raibert setting's z, and the swing splines' target heights (m, relative to the pelvis)
 /// over 1.5 s of running on the stand pose, with the shipped schedule's `footstep_z` column set
 /// to `z` in every row, or removed (`None`: the Raibert setting's z).

@@ -1,5 +1,5 @@
 //! The speed-scheduled gait: stance and flight durations, Raibert gains, pelvis height, swing
-//! apex, footstep height and speed-integral gain as functions of the commanded sagittal speed, by linear
+//! apex, footstep height, speed-integral gain and speed feedforward as functions of the commanded sagittal speed, by linear
 //! interpolation in a table.
 
 use serde::Deserialize;
@@ -37,6 +37,12 @@ pub struct GaitPoint {
     /// `None` (the column left out): that setting. Given in every row or in none.
     #[serde(default)]
     pub speed_integral_gain: Option<f64>,
+    /// Sagittal speed feedforward (m/s, ≥ 0, along the command's sign) added to the velocity the
+    /// Raibert footstep sees, beside the speed integral's correction: the correction that the
+    /// integral would otherwise have to build at this speed. `None` (the column left out): 0.
+    /// Given in every row or in none.
+    #[serde(default)]
+    pub speed_feedforward: Option<f64>,
 }
 
 impl GaitPoint {
@@ -51,6 +57,7 @@ impl GaitPoint {
             swing_height: l(self.swing_height, other.swing_height),
             footstep_z: self.footstep_z.zip(other.footstep_z).map(|(a, b)| l(a, b)),
             speed_integral_gain: self.speed_integral_gain.zip(other.speed_integral_gain).map(|(a, b)| l(a, b)),
+            speed_feedforward: self.speed_feedforward.zip(other.speed_feedforward).map(|(a, b)| l(a, b)),
         }
     }
 
@@ -79,6 +86,11 @@ impl GaitPoint {
             && !(k.is_finite() && (0.0..=10.0).contains(&k))
         {
             return Err(FsmError::InvalidSetting { field: "gait_schedule.speed_integral_gain", reason: "must be in [0, 10] 1/s" });
+        }
+        if let Some(f) = self.speed_feedforward
+            && !(f.is_finite() && (0.0..=2.0).contains(&f))
+        {
+            return Err(FsmError::InvalidSetting { field: "gait_schedule.speed_feedforward", reason: "must be in [0, 2] m/s" });
         }
         if self.rest_length > 1.1 || self.stance_duration > 1.0 || self.flight_duration > 0.3 {
             return Err(FsmError::InvalidSetting {
@@ -116,6 +128,12 @@ impl GaitSchedule {
         if rows.iter().any(|r| r.speed_integral_gain.is_some()) && rows.iter().any(|r| r.speed_integral_gain.is_none()) {
             return Err(FsmError::InvalidSetting {
                 field: "gait_schedule.speed_integral_gain",
+                reason: "must be given in every row or in none",
+            });
+        }
+        if rows.iter().any(|r| r.speed_feedforward.is_some()) && rows.iter().any(|r| r.speed_feedforward.is_none()) {
+            return Err(FsmError::InvalidSetting {
+                field: "gait_schedule.speed_feedforward",
                 reason: "must be given in every row or in none",
             });
         }

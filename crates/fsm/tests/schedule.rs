@@ -13,6 +13,7 @@ fn row(speed: f64, ts: f64, tf: f64, l0: f64) -> GaitPoint {
         swing_height: 0.1,
         footstep_z: None,
         speed_integral_gain: None,
+        speed_feedforward: None,
     }
 }
 
@@ -70,5 +71,20 @@ fn speed_integral_gains_interpolate_and_must_be_in_every_row() {
     assert!(err(&[k(0.0, 0.5), row(1.0, 0.3, 0.1, 0.85)]).contains("every row or in none"));
     for bad in [f64::NAN, -0.1, 11.0] {
         assert!(err(&[k(0.0, bad)]).contains("speed_integral_gain"), "{bad}");
+    }
+}
+
+#[test]
+fn speed_feedforwards_interpolate_and_must_be_in_every_row_within_bounds() {
+    let f = |speed, f| GaitPoint { speed_feedforward: Some(f), ..row(speed, 0.25, 0.1, 0.9) };
+    let s = GaitSchedule::new(&[f(0.0, 0.0), f(2.0, 0.6), f(3.0, 1.2)]).unwrap();
+    assert!((s.at(1.0).speed_feedforward.unwrap() - 0.3).abs() < 1e-12);
+    assert!((s.at(2.5).speed_feedforward.unwrap() - 0.9).abs() < 1e-12);
+    assert_eq!(s.at(-3.5).speed_feedforward, Some(1.2));
+    assert_eq!(GaitSchedule::new(&[row(0.0, 0.3, 0.1, 0.85)]).unwrap().at(0.5).speed_feedforward, None);
+    let err = |rows: &[GaitPoint]| GaitSchedule::new(rows).unwrap_err().to_string();
+    assert!(err(&[f(0.0, 0.0), row(1.0, 0.3, 0.1, 0.85)]).contains("every row or in none"));
+    for bad in [f64::NAN, -0.1, 2.5] {
+        assert!(err(&[f(0.0, bad)]).contains("speed_feedforward"), "{bad}");
     }
 }
