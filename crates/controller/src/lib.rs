@@ -97,6 +97,11 @@ pub struct Controller {
     t_last: f64,
     contact_last: [bool; 2],
     touchdown_detected: [f64; 2],
+    /// Per foot: its last swing spline of a flight or of the other foot's stance (for
+    /// `controller.stance_contact_wait`), and whether its contact has been sensed in its
+    /// current stance.
+    last_swing: [Option<fsm::SwingTrajectory>; 2],
+    stance_contact_seen: [bool; 2],
     /// Integral of the (sagittal, lateral) speed error in the yaw frame, times the gain (m/s).
     speed_correction: Vector2<f64>,
     /// Per foot: the footstep height offset of `controller.footstep_adaptation_gain` (m) and the
@@ -231,6 +236,8 @@ impl Controller {
             t_last: 0.0,
             contact_last: [true; 2],
             touchdown_detected: [f64::NEG_INFINITY; 2],
+            last_swing: [None; 2],
+            stance_contact_seen: [false; 2],
             speed_correction: Vector2::zeros(),
             footstep_offset: [0.0; 2],
             planned_touchdown: [f64::NAN; 2],

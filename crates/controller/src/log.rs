@@ -42,6 +42,7 @@ const SCHEMA: &str = r#"{
     "iterations": {"type": "integer", "description": "QP solver iterations (summed over solver calls)"},
     "qp_path": {"type": "integer", "description": "0 unconstrained optimum (no solver call), 1 without input limits, 2 full, 3 without limits then full, 4 active-set warm path (no solver call)"},
     "solve_time": {"type": "number", "description": "OSC update wall time (s)"},
+    "contact_wait": {"type": "array", "items": {"type": "number"}, "description": "per foot (left, right): 1 while its stance has begun on the clock without its contact sensed and the QP keeps it swinging (controller.stance_contact_wait)"},
     "contact_forces": {"type": "array", "items": {"type": "number"}, "description": "QP contact forces (N, yaw frame): left front, left rear, right front, right rear x (x, y, z)"},
     "swing_times": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}, "description": "swing spline knot times (s) [left, right] x 3; null: none"},
     "swing_knots": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}, "description": "swing spline knots (m, yaw frame, relative to the pelvis): left liftoff, mid, target, then right; null: none"},
@@ -87,6 +88,7 @@ impl LogRecord for TickRecord {
             .u64("iterations", u64::from(self.iterations))
             .u64("qp_path", u64::from(self.qp_path))
             .f64("solve_time", self.solve_time)
+            .f64s("contact_wait", &self.contact_wait.map(|w| if w { 1.0 } else { 0.0 }))
             .f64s("contact_forces", &self.contact_forces);
         let mut times = [[f64::NAN; 3]; 2];
         let mut knots = [[f64::NAN; 3]; 6];

@@ -76,6 +76,9 @@ pub struct TickRecord {
     /// The swing-foot splines [left, right] of this tick (liftoff, mid and target knots relative
     /// to the pelvis, in the pelvis yaw frame; the target is the Raibert footstep), if planned.
     pub swing: [Option<SwingTrajectory>; 2],
+    /// Per foot [left, right]: its stance has begun on the clock but its contact is not yet
+    /// sensed, and the QP keeps it swinging (`controller.stance_contact_wait`).
+    pub contact_wait: [bool; 2],
 }
 
 impl Default for TickRecord {
@@ -98,6 +101,7 @@ impl Default for TickRecord {
             iterations: 0,
             qp_path: 2,
             solve_time: 0.0,
+            contact_wait: [false; 2],
             objectives: [ObjectiveRecord::default(); osc::cassie_objectives::index::COUNT],
             contact_forces: [0.0; 12],
             swing: [None; 2],

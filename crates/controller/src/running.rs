@@ -53,6 +53,21 @@ impl Controller {
         });
         self.adapt_footsteps(t, &out, touchdowns);
 
+        // A stance foot not yet down (`controller.stance_contact_wait`): the QP keeps it swinging.
+        let wait = self.settings.controller.stance_contact_wait;
+        let mut waiting = [false; 2];
+        for side in [Side::Left, Side::Right] {
+            let i = side.index();
+            if !out.mode.in_contact(side) {
+                self.stance_contact_seen[i] = false;
+                continue;
+            }
+            let down = contacts.map(|c| c[i]);
+            self.stance_contact_seen[i] |= down.unwrap_or(true);
+            waiting[i] = wait > 0.0 && !self.stance_contact_seen[i] && out.time_in_mode < wait && self.last_swing[i].is_some();
+        }
+        self.record.contact_wait = waiting;
+
         // Latch each foot's position relative to the pelvis during its own stance.
         for side in [Side::Left, Side::Right] {
             let i = side.index();
@@ -117,6 +132,17 @@ impl Controller {
         for side in [Side::Left, Side::Right] {
             let i = side.index();
             let obj = if side == Side::Left { index::LEFT_FOOT } else { index::RIGHT_FOOT };
+            if waiting[i] {
+                if let Some(traj) = self.last_swing[i] {
+                    let s = traj.sample_past_touchdown(t, rs.swing.max_overdue_descent);
+                    refs[obj].y = s.position;
+                    refs[obj].ydot = s.velocity;
+                    refs[obj].yddot = s.acceleration;
+                    refs[obj].weight_scale = ramp(comp.swing_weight_ramp, 1.0);
+                    refs[obj].gain_scale = comp.swing_gain_ramp[1];
+                }
+                continue;
+            }
             let [lift, mut touch] = out.timing.swing(side);
             // A late touchdown holding the flight: the spline keeps its planned touchdown and,
             // past it, descends on to meet the ground.
@@ -136,6 +162,9 @@ impl Controller {
                 refs[obj].ydot = s.velocity;
                 refs[obj].yddot = s.acceleration;
                 self.record.swing[i] = Some(traj); // for the log's 3D view (crates/viz)
+                if !out.mode.in_contact(side) {
+                    self.last_swing[i] = Some(traj);
+                }
             } else {
                 refs[obj].y = self.liftoff[i];
             }
@@ -184,8 +213,14 @@ impl Controller {
             Mode::RightStance => Stance::Right,
             _ => Stance::Flight,
         };
-        debug_assert!(mode_index(out.mode) < osc_mode::STAND);
-        Some(Plan { mode: out.mode, osc_mode: mode_index(out.mode), stance, alpha, impact_foot })
+        // Waiting for the stance foot: the flight before this stance, in the QP.
+        let (stance, qp_mode) = match out.mode {
+            Mode::LeftStance if waiting[0] => (Stance::Flight, Mode::RightFlight),
+            Mode::RightStance if waiting[1] => (Stance::Flight, Mode::LeftFlight),
+            m => (stance, m),
+        };
+        debug_assert!(mode_index(qp_mode) < osc_mode::STAND);
+        Some(Plan { mode: out.mode, osc_mode: mode_index(qp_mode), stance, alpha, impact_foot })
     }
 
     /// Footstep depth adaptation (`controller.footstep_adaptation_gain`): at a foot's sensed

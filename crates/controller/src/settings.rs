@@ -87,6 +87,15 @@ pub struct CompositionSettings {
     /// time from stride to stride (lag-1 autocorrelation −0.2 to −0.8 at 2.5 m/s on both models);
     /// with 1 the offset answers each late one. Default 1.
     pub footstep_adaptation_average: usize,
+    /// Longest wait (s) for the stance foot's sensed contact at the start of its stance. The
+    /// clock may start a stance before the foot is down (a late landing); until the foot's
+    /// contact is sensed, or this long into the stance, the QP keeps that foot as a swing foot
+    /// (the flight's objectives and no contact forces; the foot goes on down its swing spline
+    /// past the touchdown, `references.swing.max_overdue_descent`) while the clock runs on.
+    /// Without it the QP holds the airborne foot as a contact and its toe turns the sole
+    /// tip-down, so the foot lands on one end and slaps flat. Needs sensed contacts (the
+    /// harness's, or the estimator's); 0 = off. Default 0.
+    pub stance_contact_wait: f64,
 }
 
 /// The most touchdowns `footstep_adaptation_average` can span.
@@ -110,6 +119,7 @@ impl Default for CompositionSettings {
             footstep_adaptation_limit: [-0.02, 0.0],
             footstep_adaptation_max_step: 0.002,
             footstep_adaptation_average: 1,
+            stance_contact_wait: 0.0,
         }
     }
 }
@@ -224,6 +234,12 @@ impl ControllerSettings {
             return Err(ControllerError::Setting(format!(
                 "controller.footstep_adaptation_gain must be in [0, 1] m/s, got {}",
                 c.footstep_adaptation_gain
+            )));
+        }
+        if !(finite(c.stance_contact_wait) && (0.0..=0.1).contains(&c.stance_contact_wait)) {
+            return Err(ControllerError::Setting(format!(
+                "controller.stance_contact_wait must be in [0, 0.1] s, got {}",
+                c.stance_contact_wait
             )));
         }
         let [early, late] = c.footstep_adaptation_band;

@@ -360,6 +360,76 @@ fn the_schedules_footstep_height_is_the_swing_targets() {
     assert!(with.len() == without.len() && with.iter().all(|z| (z + 0.93).abs() < 1e-12));
 }
 
+/// Per running tick of 2 s on the held stand pose: (mode, time in the mode, contact_wait, the QP's
+/// vertical contact force on each foot), with each foot's contact sensed only from `late` s into
+/// its own stance, and `controller.stance_contact_wait` = `wait`.
+fn late_contact_ticks(wait: f64, late: f64) -> Vec<(Mode, f64, [bool; 2], [f64; 2])> {
+    let text = without_line(DEFAULT_SETTINGS, "delay_compensation").replacen(
+        "[controller]\n",
+        &format!("[controller]\ndelay_compensation = 0.0\nstance_contact_wait = {wait}\n"),
+        1,
+    );
+    let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), ControllerSettings::from_toml_str(&text).expect("settings"))
+        .expect("controller");
+    let (q, v) = stand();
+    c.request(fsm::GaitRequest::Run);
+    let mut ticks = Vec::new();
+    let (mut mode, mut since) = (Mode::LeftStance, 0.0);
+    let mut contacts = Some([true, true]);
+    for k in 0..2000 {
+        let t = k as f64 * 1e-3;
+        let (_, info) = c.step(t, &q, &v, Command::default(), contacts);
+        if info.mode != mode {
+            (mode, since) = (info.mode, t);
+        }
+        let r = c.record();
+        if info.activity == Activity::Running {
+            let fz = [r.contact_forces[2] + r.contact_forces[5], r.contact_forces[8] + r.contact_forces[11]];
+            ticks.push((info.mode, t - since, r.contact_wait, fz));
+        }
+        // Next tick's sensing: a stance foot is sensed down only `late` s into its stance.
+        let down = t + 1e-3 - since >= late - 1e-9;
+        contacts = Some(match info.activity {
+            Activity::Running => [info.mode == Mode::LeftStance && down, info.mode == Mode::RightStance && down],
+            _ => [true, true],
+        });
+    }
+    ticks
+}
+
+/// `controller.stance_contact_wait`: while a stance foot's contact is not yet sensed (here, 10 ms
+/// into each stance) and within the wait, the QP puts no force on it (the flight's objectives,
+/// the foot swinging on); once sensed, or past the wait, it is the stance foot again. Off, the
+/// QP pushes on the airborne foot from the stance's first tick.
+#[test]
+fn a_stance_foot_not_yet_down_is_kept_swinging_within_the_wait() {
+    let stance = |m: Mode| match m {
+        Mode::LeftStance => Some(0),
+        Mode::RightStance => Some(1),
+        _ => None,
+    };
+    for (wait, held_until) in [(0.03, 0.010), (0.005, 0.005)] {
+        let ticks = late_contact_ticks(wait, 0.010);
+        let in_stance: Vec<_> = ticks.iter().filter_map(|(m, s, w, f)| stance(*m).map(|i| (*s, w[i], f[i]))).collect();
+        assert!(in_stance.len() > 500, "the gait has stances: {}", in_stance.len());
+        for (s, waiting, fz) in &in_stance {
+            if *s < held_until - 1e-9 {
+                assert!(*waiting && fz.abs() < 1e-9, "wait {wait}: {s} s into the stance: waiting {waiting}, force {fz} N");
+            } else if *s > held_until + 1.5e-3 {
+                assert!(!*waiting, "wait {wait}: {s} s into the stance still waiting");
+            }
+        }
+        assert!(in_stance.iter().any(|(s, _, fz)| *s > 0.05 && *fz > 50.0), "wait {wait}: the stance foot carries the robot later");
+    }
+    let off = late_contact_ticks(0.0, 0.010);
+    assert!(off.iter().all(|(_, _, w, _)| !w[0] && !w[1]));
+    let early: Vec<f64> = off.iter().filter_map(|(m, s, _, f)| stance(*m).filter(|_| *s < 0.005).map(|i| f[i])).collect();
+    assert!(!early.is_empty() && early.iter().any(|f| *f > 1.0), "off: the QP pushes on the airborne stance foot");
+    let bad = DEFAULT_SETTINGS.replacen("[controller]\n", "[controller]\nstance_contact_wait = 0.5\n", 1);
+    let err = ControllerSettings::from_toml_str(&bad).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(err.contains("stance_contact_wait"), "{err}");
+}
+
 /// Each flight tick's (time in the flight, landing foot's swing-target z, its footstep knot z),
 /// with flights held 30 ms past their plan by a touchdown that is never sensed.
 fn overdue_flight_targets(descend: bool) -> Vec<Vec<(f64, f64, f64)>> {

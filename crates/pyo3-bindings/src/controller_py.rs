@@ -242,6 +242,7 @@ fn record_dict<'py>(py: Python<'py>, r: &TickRecord, osc: &osc::Osc) -> PyResult
     d.set_item("iterations", r.iterations)?;
     d.set_item("qp_path", r.qp_path)?;
     d.set_item("solve_time", r.solve_time)?;
+    d.set_item("contact_wait", (r.contact_wait[0], r.contact_wait[1]))?;
     let objs = PyDict::new(py);
     for (o, rec) in osc.objectives().iter().zip(r.objectives.iter()) {
         let e = PyDict::new(py);
