@@ -145,6 +145,8 @@ pub(crate) struct Plan {
     stance: Stance,
     alpha: f64,
     impact_foot: Option<usize>,
+    /// Factor on each toe motor's torque bound [left, right] (`controller.stance_toe_torque_ramp`).
+    toe_scale: [f64; 2],
 }
 
 /// Kinematics every plan uses, from this tick's forward kinematics.
@@ -163,6 +165,9 @@ pub(crate) struct Kinematics {
 fn lerp(a: f64, b: f64, s: f64) -> f64 {
     a + (b - a) * s.clamp(0.0, 1.0)
 }
+
+/// The toe motors' indices in motor order (roll, yaw, pitch, knee, toe per leg).
+const TOE_MOTOR: [usize; 2] = [4, 9];
 
 fn ramp(r: [f64; 2], s: f64) -> f64 {
     let s = if s.is_finite() { s.clamp(0.0, 1.0) } else { 0.0 };
@@ -347,7 +352,14 @@ impl Controller {
         self.record.swing = [None; 2]; // set by the running plan (the log's 3D view, crates/viz)
         // Time that goes backwards (or is not finite) makes the tick unusable, not a panic.
         let plan = if backwards { None } else { self.prepare(tf, dt, q, v, &command, contacts) };
-        let p = plan.unwrap_or(Plan { mode: Mode::LeftStance, osc_mode: 0, stance: Stance::Left, alpha: 0.0, impact_foot: None });
+        let p = plan.unwrap_or(Plan {
+            mode: Mode::LeftStance,
+            osc_mode: 0,
+            stance: Stance::Left,
+            alpha: 0.0,
+            impact_foot: None,
+            toe_scale: [1.0; 2],
+        });
         let (mode, alpha, impact_foot, stance) = (p.mode, p.alpha, p.impact_foot, p.stance);
         let input = OscInput {
             q,
@@ -359,6 +371,9 @@ impl Controller {
             impact_foot,
             dt: self.settings.controller.dt,
         };
+        let mut scale = [1.0; dynamics::cassie::NU];
+        (scale[TOE_MOTOR[0]], scale[TOE_MOTOR[1]]) = (p.toe_scale[0], p.toe_scale[1]);
+        self.osc.set_input_scale(&scale);
         let started = std::time::Instant::now();
         let out = self.osc.update(&self.cassie, &mut self.data, &input);
         let solve_time = started.elapsed().as_secs_f64();

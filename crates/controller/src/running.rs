@@ -220,7 +220,15 @@ impl Controller {
             m => (stance, m),
         };
         debug_assert!(mode_index(qp_mode) < osc_mode::STAND);
-        Some(Plan { mode: out.mode, osc_mode: mode_index(qp_mode), stance, alpha, impact_foot })
+        // The stance toe's torque bound over the stance's first moments.
+        let [from, over] = self.settings.controller.stance_toe_torque_ramp;
+        let mut toe_scale = [1.0; 2];
+        if let Some(side) = out.mode.stance_side()
+            && over > 0.0
+        {
+            toe_scale[side.index()] = from + (1.0 - from) * (out.time_in_mode / over).clamp(0.0, 1.0);
+        }
+        Some(Plan { mode: out.mode, osc_mode: mode_index(qp_mode), stance, alpha, impact_foot, toe_scale })
     }
 
     /// Footstep depth adaptation (`controller.footstep_adaptation_gain`): at a foot's sensed

@@ -96,6 +96,12 @@ pub struct CompositionSettings {
     /// tip-down, so the foot lands on one end and slaps flat. Needs sensed contacts (the
     /// harness's, or the estimator's); 0 = off. Default 0.
     pub stance_contact_wait: f64,
+    /// [start fraction, duration (s)]: the stance toe motor's torque bound starts each stance
+    /// at this fraction of its limit and rises linearly to the whole of it over the duration
+    /// (the clock's time in the stance). The QP holds the landing foot as flat on the ground; one
+    /// that lands on its heel or its tip is turned flat by the toe torque that assumption asks
+    /// for, in a few ms. [1, 0] = off. Default [1, 0].
+    pub stance_toe_torque_ramp: [f64; 2],
 }
 
 /// The most touchdowns `footstep_adaptation_average` can span.
@@ -120,6 +126,7 @@ impl Default for CompositionSettings {
             footstep_adaptation_max_step: 0.002,
             footstep_adaptation_average: 1,
             stance_contact_wait: 0.0,
+            stance_toe_torque_ramp: [1.0, 0.0],
         }
     }
 }
@@ -240,6 +247,12 @@ impl ControllerSettings {
             return Err(ControllerError::Setting(format!(
                 "controller.stance_contact_wait must be in [0, 0.1] s, got {}",
                 c.stance_contact_wait
+            )));
+        }
+        let [from, over] = c.stance_toe_torque_ramp;
+        if !(finite(from) && finite(over) && (0.0..=1.0).contains(&from) && (0.0..=0.2).contains(&over)) {
+            return Err(ControllerError::Setting(format!(
+                "controller.stance_toe_torque_ramp must be [fraction in [0, 1], duration in [0, 0.2] s], got [{from}, {over}]"
             )));
         }
         let [early, late] = c.footstep_adaptation_band;

@@ -89,7 +89,14 @@ impl Controller {
         }
         self.references[index::PELVIS_ROTATION].orientation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.stand_yaw);
         self.references[index::PELVIS_ROTATION].ydot = Vector3::zeros();
-        Some(Plan { mode: Mode::LeftStance, osc_mode: osc_mode::STAND, stance: Stance::Double, alpha: 0.0, impact_foot: None })
+        Some(Plan {
+            mode: Mode::LeftStance,
+            osc_mode: osc_mode::STAND,
+            stance: Stance::Double,
+            alpha: 0.0,
+            impact_foot: None,
+            toe_scale: [1.0; 2],
+        })
     }
 
     /// Settling: single stance on the last touchdown's foot while the other foot is set down
@@ -144,6 +151,6 @@ impl Controller {
         self.hold_heading(&k.quat)?;
         let mode = if s == Side::Left { Mode::LeftStance } else { Mode::RightStance };
         let stance = if s == Side::Left { Stance::Left } else { Stance::Right };
-        Some(Plan { mode, osc_mode: mode_index(mode), stance, alpha: 0.0, impact_foot: None })
+        Some(Plan { mode, osc_mode: mode_index(mode), stance, alpha: 0.0, impact_foot: None, toe_scale: [1.0; 2] })
     }
 }

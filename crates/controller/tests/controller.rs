@@ -430,6 +430,69 @@ fn a_stance_foot_not_yet_down_is_kept_swinging_within_the_wait() {
     assert!(err.contains("stance_contact_wait"), "{err}");
 }
 
+/// Per running tick on the held stand pose over 1.5 s: (mode, time in the mode, the toe motors'
+/// input bounds [left, right], the toe torques), with `controller.stance_toe_torque_ramp` = `ramp`.
+fn toe_bounds(ramp: &str) -> Vec<(Mode, f64, [f64; 2], [f64; 2])> {
+    let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\nstance_toe_torque_ramp = {ramp}\n"), 1);
+    let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), ControllerSettings::from_toml_str(&text).expect("settings"))
+        .expect("controller");
+    let (q, v) = stand();
+    c.request(fsm::GaitRequest::Run);
+    let mut out = Vec::new();
+    let (mut mode, mut since) = (Mode::LeftStance, 0.0);
+    for k in 0..1500 {
+        let t = k as f64 * 1e-3;
+        let (u, info) = c.step(t, &q, &v, Command::default(), None);
+        if info.activity != Activity::Running {
+            (mode, since) = (info.mode, t + 1e-3); // the clock starts with the run
+            continue;
+        }
+        if info.mode != mode {
+            (mode, since) = (info.mode, t);
+        }
+        {
+            let lim = c.osc().input_limits();
+            out.push((info.mode, t - since, [lim[4], lim[9]], [u[4], u[9]]));
+        }
+    }
+    out
+}
+
+/// `controller.stance_toe_torque_ramp`: the stance toe's bound is the fraction of its limit at
+/// the stance's start and rises linearly to all of it over the duration; the swing toe's, and
+/// every bound with the ramp off, is the limit; the torque sent stays within the bound.
+#[test]
+fn the_stance_toes_torque_bound_ramps_in() {
+    let off = toe_bounds("[1.0, 0.0]");
+    let on = toe_bounds("[0.2, 0.02]");
+    assert!(on.len() == off.len() && on.len() > 500);
+    let mut ramped = 0;
+    for ((mode, s, lim, u), (_, _, lim0, _)) in on.iter().zip(&off) {
+        for i in 0..2 {
+            let stance = matches!((mode, i), (Mode::LeftStance, 0) | (Mode::RightStance, 1));
+            let want = if stance { 0.2 + 0.8 * (s / 0.02).min(1.0) } else { 1.0 };
+            // (the clock's time in the stance is this test's to within a tick)
+            let tol = if stance { 0.8 * 1e-3 / 0.02 + 1e-9 } else { 1e-9 };
+            assert!(
+                (lim[i] - want * lim0[i]).abs() <= tol * lim0[i],
+                "{mode:?} {s} s, toe {i}: bound {} against {} x {}",
+                lim[i],
+                want,
+                lim0[i]
+            );
+            assert!(!stance || *s > 0.018 || lim[i] < lim0[i] - 1e-9, "{mode:?} {s} s: the stance toe's bound is not lowered");
+            assert!(u[i].abs() <= lim[i] + 1e-9, "toe {i} torque {} over its bound {}", u[i], lim[i]);
+            ramped += usize::from(stance && *s < 0.02);
+        }
+    }
+    assert!(ramped > 20, "{ramped} ramped ticks");
+    for bad in ["[1.5, 0.02]", "[0.2, -0.01]", "[0.2, 0.5]"] {
+        let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\nstance_toe_torque_ramp = {bad}\n"), 1);
+        let err = ControllerSettings::from_toml_str(&text).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err.contains("stance_toe_torque_ramp"), "{bad}: {err}");
+    }
+}
+
 /// Each flight tick's (time in the flight, landing foot's swing-target z, its footstep knot z),
 /// with flights held 30 ms past their plan by a touchdown that is never sensed.
 fn overdue_flight_targets(descend: bool) -> Vec<Vec<(f64, f64, f64)>> {

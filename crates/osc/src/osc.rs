@@ -117,6 +117,8 @@ pub struct Osc {
     failures: u32,
     /// This tick's input box half-widths (N·m): `torque_limits`, or the torque–speed curve.
     u_limits: SVector<f64, NU>,
+    /// Per-motor factor in [0, 1] on the input box ([`Osc::set_input_scale`]); 1 by default.
+    input_scale: SVector<f64, NU>,
     solution: QpSolution,
     // Per-tick scratch.
     m: SMatrix<f64, NV, NV>,
@@ -181,6 +183,7 @@ impl Osc {
             holonomic_v,
             u_prev: SVector::zeros(),
             u_limits,
+            input_scale: SVector::repeat(1.0),
             u_good: SVector::zeros(),
             failures: 0,
             solution: QpSolution {
@@ -322,7 +325,16 @@ impl Osc {
                     if qd.is_finite() { (2.0 * peak * (1.0 - qd.abs() / w0)).clamp(s.speed_limit_floor * peak, peak) } else { peak };
                 lim = lim.min(curve);
             }
-            self.u_limits[k] = lim;
+            self.u_limits[k] = lim * self.input_scale[k];
+        }
+    }
+
+    /// Scales each motor's input box (motor order) from the next update on, until set again:
+    /// factors are clamped to [0, 1] (a non-finite one counts as 1). The box of a tick is then
+    /// the torque limit (or torque–speed curve) times the factor, in the QP and in the final clamp.
+    pub fn set_input_scale(&mut self, scale: &[f64; NU]) {
+        for (k, &f) in scale.iter().enumerate() {
+            self.input_scale[k] = if f.is_finite() { f.clamp(0.0, 1.0) } else { 1.0 };
         }
     }
 
