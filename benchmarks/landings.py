@@ -2,7 +2,9 @@
 contact came after the clock's stance start (ms; 0 when the sensed contact ended the flight), which
 end of the sole touched first (front, rear, or both: flat), the swing toe's tracking error of its
 level-sole target on the last tick before the stance (rad, the controller's `left_toe`/`right_toe`
-objective: q − target), and the stance toe's peak rate over the stance's first 80 ms (rad/s).
+objective: q − target), the sole's pitch on the first contact's tick (deg, the foot body's x axis
+against the horizontal, less its pitch standing flat on the run's first tick; + = tip up), and
+the stance toe's peak rate over the stance's first 80 ms (rad/s).
 True state, the hardware-like simulation, from standing.
 
     .venv/bin/python benchmarks/landings.py --models ours,menagerie --speeds 2.5,3.0
@@ -62,14 +64,16 @@ def run(job: dict) -> dict:
         r = ctrl.record()
         o = r["objectives"]
         m = sim_model[0]
+        pitch = [float(np.arcsin(np.clip(d.xmat[b][6], -1.0, 1.0))) for b in bodies]  # body x axis' world z
         rows.append((t, int(r["mode"]), int(r["activity"]), r["v"][TOE_V[0]], r["v"][TOE_V[1]],
                      sole_end(m, d, bodies[0]), sole_end(m, d, bodies[1]),
-                     float(o["left_toe"]["values"][1][0]), float(o["right_toe"]["values"][1][0])))
+                     float(o["left_toe"]["values"][1][0]), float(o["right_toe"]["values"][1][0]), pitch[0], pitch[1]))
 
     res = simulate(duration=job["duration"], speed=job["speed"], settings=job["settings"], model=str(model) if model else None,
                    joint_map=joint_map, realism=Realism.hardware(), on_tick=on_tick, perturb=keep_model, stand=1.0)
     A = np.array(rows, dtype=float)
     T, mode = A[:, 0], A[:, 1].astype(int)
+    flat = A[0, 9:11]  # each foot's pitch on the first tick, standing flat
     landings = []
     for i in range(1, len(T)):
         if mode[i] in (0, 2) and mode[i - 1] != mode[i] and T[i] > job["after"] and A[i, 2] == 2:
@@ -79,7 +83,8 @@ def run(job: dict) -> dict:
                 j += 1
             late = (T[j] - T[i]) * 1e3 if j < min(len(T), i + 80) else float("nan")
             end = ENDS[int(A[min(j, len(T) - 1), 5 + side])]
-            landings.append({"late_ms": late, "end": end, "toe_error": A[i - 1, 7 + side],
+            pitch = float(np.degrees(A[min(j, len(T) - 1), 9 + side] - flat[side]))
+            landings.append({"late_ms": late, "end": end, "toe_error": A[i - 1, 7 + side], "pitch_deg": pitch,
                              "peak": float(np.abs(A[i:i + 80, 3 + side]).max())})
     return {"model": job["model"], "speed": job["speed"], "fell": res.fell, "time_to_fall": res.time_to_fall, "landings": landings}
 
@@ -100,7 +105,7 @@ def main() -> None:
     with ProcessPoolExecutor(a.workers) as pool:
         results = list(pool.map(run, jobs))
     print(f"{'model':10} {'speed':>5} {'first contact':>13} {'n':>3} {'late ms (med)':>13} {'toe err rad (med)':>17} "
-          f"{'toe peak med / max':>18}")
+          f"{'pitch deg (med)':>15} {'toe peak med / max':>18}")
     for r in results:
         print(json.dumps({k: v for k, v in r.items() if k != "landings"} | {"n": len(r["landings"])}))
         for end in ("flat", "front", "rear", "none"):
@@ -110,7 +115,8 @@ def main() -> None:
             late = np.nanmedian([x["late_ms"] for x in ls]) if any(np.isfinite(x["late_ms"]) for x in ls) else float("nan")
             peaks = [x["peak"] for x in ls]
             print(f"{r['model']:10} {r['speed']:5.2f} {end:>13} {len(ls):3d} {late:13.1f} "
-                  f"{np.median([x['toe_error'] for x in ls]):17.3f} {np.median(peaks):8.1f} / {max(peaks):5.1f}")
+                  f"{np.median([x['toe_error'] for x in ls]):17.3f} {np.median([x['pitch_deg'] for x in ls]):15.1f} "
+                  f"{np.median(peaks):8.1f} / {max(peaks):5.1f}")
         over = [x for x in r["landings"] if x["peak"] > 16.0]
         print(f"{'':10} {'':5} {'over 16 rad/s':>13} {len(over):3d}")
 
