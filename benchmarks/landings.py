@@ -25,10 +25,10 @@ import numpy as np
 
 from cassie_control.realism import Realism
 from cassie_control.sim import simulate
-from gait_eval import MODELS, settings_text
+from gait_eval import MODELS, MOTOR_V, settings_text
 
-#: Toe motor joints' indices in v (v[6:] per leg: roll, yaw, pitch, knee, shin, tarsus, heel, toe).
-TOE_V = (6 + 7, 6 + 15)
+#: The toe motor joints' indices in v (left, right).
+TOE_V = (6 + MOTOR_V[4], 6 + MOTOR_V[9])
 FOOT_BODY = {"ours": ("toe_left", "toe_right"), "menagerie": ("left-foot", "right-foot")}
 ENDS = {0: "none", 1: "front", 2: "rear", 3: "flat"}
 

@@ -132,15 +132,13 @@ impl Controller {
         for side in [Side::Left, Side::Right] {
             let i = side.index();
             let obj = if side == Side::Left { index::LEFT_FOOT } else { index::RIGHT_FOOT };
-            if waiting[i] {
-                if let Some(traj) = self.last_swing[i] {
-                    let s = traj.sample_past_touchdown(t, rs.swing.max_overdue_descent);
-                    refs[obj].y = s.position;
-                    refs[obj].ydot = s.velocity;
-                    refs[obj].yddot = s.acceleration;
-                    refs[obj].weight_scale = ramp(comp.swing_weight_ramp, 1.0);
-                    refs[obj].gain_scale = comp.swing_gain_ramp[1];
-                }
+            if let (true, Some(traj)) = (waiting[i], self.last_swing[i]) {
+                let s = traj.sample_past_touchdown(t, rs.swing.max_overdue_descent);
+                refs[obj].y = s.position;
+                refs[obj].ydot = s.velocity;
+                refs[obj].yddot = s.acceleration;
+                refs[obj].weight_scale = comp.swing_weight_ramp[1];
+                refs[obj].gain_scale = comp.swing_gain_ramp[1];
                 continue;
             }
             let [lift, mut touch] = out.timing.swing(side);
@@ -208,16 +206,13 @@ impl Controller {
             }
         };
         let alpha = if alpha.is_finite() { alpha.clamp(0.0, 1.0) } else { 0.0 };
-        let stance = match out.mode {
-            Mode::LeftStance => Stance::Left,
-            Mode::RightStance => Stance::Right,
-            _ => Stance::Flight,
-        };
         // Waiting for the stance foot: the flight before this stance, in the QP.
         let (stance, qp_mode) = match out.mode {
             Mode::LeftStance if waiting[0] => (Stance::Flight, Mode::RightFlight),
             Mode::RightStance if waiting[1] => (Stance::Flight, Mode::LeftFlight),
-            m => (stance, m),
+            Mode::LeftStance => (Stance::Left, out.mode),
+            Mode::RightStance => (Stance::Right, out.mode),
+            m => (Stance::Flight, m),
         };
         debug_assert!(mode_index(qp_mode) < osc_mode::STAND);
         // The stance toe's torque bound over the stance's first moments.

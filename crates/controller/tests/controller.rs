@@ -284,6 +284,15 @@ fn the_schedules_speed_integral_gain_is_the_integrals_gain() {
     assert!(err.contains("speed_integral_gain"), "{err}");
 }
 
+/// A controller on the settings `text`, asked to run, and the stand pose it is held at.
+fn running_on_stand(text: &str) -> (Controller, Vec<f64>, Vec<f64>) {
+    let settings = ControllerSettings::from_toml_str(text).expect("settings");
+    let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
+    c.request(fsm::GaitRequest::Run);
+    let (q, v) = stand();
+    (c, q, v)
+}
+
 /// The swing splines' footstep knots x (m, pelvis yaw frame) over 2 s of a 0.3 m/s command on the
 /// held stand pose, without the speed integral or the delay compensation, with the schedule's
 /// `speed_feedforward` column at `ff` in every row, or left out.
@@ -297,10 +306,7 @@ fn footstep_knots_x(ff: Option<f64>) -> Vec<f64> {
         Some(f) => base.replace("swing_height = ", &format!("speed_feedforward = {f}\nswing_height = ")),
         None => base,
     };
-    let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), ControllerSettings::from_toml_str(&text).expect("settings"))
-        .expect("controller");
-    let (q, v) = stand();
-    c.request(fsm::GaitRequest::Run);
+    let (mut c, q, v) = running_on_stand(&text);
     let mut xs = Vec::new();
     for k in 0..2000 {
         c.step(k as f64 * 1e-3, &q, &v, Command { vx: 0.3, vy: 0.0, yaw_rate: 0.0 }, None);
@@ -369,10 +375,7 @@ fn late_contact_ticks(wait: f64, late: f64) -> Vec<(Mode, f64, [bool; 2], [f64; 
         &format!("[controller]\ndelay_compensation = 0.0\nstance_contact_wait = {wait}\n"),
         1,
     );
-    let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), ControllerSettings::from_toml_str(&text).expect("settings"))
-        .expect("controller");
-    let (q, v) = stand();
-    c.request(fsm::GaitRequest::Run);
+    let (mut c, q, v) = running_on_stand(&text);
     let mut ticks = Vec::new();
     let (mut mode, mut since) = (Mode::LeftStance, 0.0);
     let mut contacts = Some([true, true]);
@@ -434,10 +437,7 @@ fn a_stance_foot_not_yet_down_is_kept_swinging_within_the_wait() {
 /// input bounds [left, right], the toe torques), with `controller.stance_toe_torque_ramp` = `ramp`.
 fn toe_bounds(ramp: &str) -> Vec<(Mode, f64, [f64; 2], [f64; 2])> {
     let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\nstance_toe_torque_ramp = {ramp}\n"), 1);
-    let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), ControllerSettings::from_toml_str(&text).expect("settings"))
-        .expect("controller");
-    let (q, v) = stand();
-    c.request(fsm::GaitRequest::Run);
+    let (mut c, q, v) = running_on_stand(&text);
     let mut out = Vec::new();
     let (mut mode, mut since) = (Mode::LeftStance, 0.0);
     for k in 0..1500 {
