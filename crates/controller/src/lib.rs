@@ -110,6 +110,10 @@ pub struct Controller {
     planned_touchdown: [f64; 2],
     /// Per foot: the lateness of its last touchdowns (s, newest first; NaN: none yet).
     lateness_history: [[f64; MAX_ADAPTATION_AVERAGE]; 2],
+    /// Per foot: the swing toe's target offset of `controller.toe_adaptation_gain` (rad), and
+    /// whether its landing's tilt is still to be read (it has swung since its last reading).
+    toe_offset: [f64; 2],
+    toe_landing_pending: [bool; 2],
     /// Settling: the other foot (minus pelvis, yaw frame) and the time when settling began.
     settle_from: Vector3<f64>,
     settle_t0: f64,
@@ -247,6 +251,8 @@ impl Controller {
             footstep_offset: [0.0; 2],
             planned_touchdown: [f64::NAN; 2],
             lateness_history: [[f64::NAN; MAX_ADAPTATION_AVERAGE]; 2],
+            toe_offset: [0.0; 2],
+            toe_landing_pending: [false; 2],
             settle_from: Vector3::zeros(),
             settle_t0: 0.0,
             stand_from: Vector3::repeat(f64::NAN),
@@ -396,6 +402,7 @@ impl Controller {
         self.record.ramp = self.sequence.ramp;
         self.record.speed_correction = [self.speed_correction.x, self.speed_correction.y];
         self.record.footstep_offset = self.footstep_offset;
+        self.record.toe_offset = self.toe_offset;
         (u, info)
     }
 
@@ -488,6 +495,8 @@ impl Controller {
         self.footstep_offset = [0.0; 2];
         self.planned_touchdown = [f64::NAN; 2];
         self.lateness_history = [[f64::NAN; MAX_ADAPTATION_AVERAGE]; 2];
+        self.toe_offset = [0.0; 2];
+        self.toe_landing_pending = [false; 2];
         self.contact_last = [true; 2];
         self.stand_from = Vector3::repeat(f64::NAN);
         self.stand_yaw = f64::NAN;

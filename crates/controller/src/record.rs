@@ -49,6 +49,9 @@ pub struct TickRecord {
     /// Per foot [left, right], the footstep height offset learned from its touchdowns' timing
     /// (m, negative = deeper; `controller.footstep_adaptation_gain`).
     pub footstep_offset: [f64; 2],
+    /// Per foot [left, right], the swing toe's target offset learned from its tracking error at
+    /// touchdown (rad; `controller.toe_adaptation_gain`).
+    pub toe_offset: [f64; 2],
     /// Projection blend α.
     pub alpha: f64,
     /// Foot of the projection's impact: 0 left, 1 right, −1 none.
@@ -93,6 +96,7 @@ impl Default for TickRecord {
             ramp: 0.0,
             speed_correction: [0.0; 2],
             footstep_offset: [0.0; 2],
+            toe_offset: [0.0; 2],
             alpha: 0.0,
             impact_foot: -1,
             u: [0.0; 10],

@@ -174,6 +174,7 @@ impl Controller {
         for side in [Side::Left, Side::Right] {
             self.flat_toe(q, v, side);
         }
+        self.adapt_toes(q, &out);
         let refs = &mut self.references;
         // Hip yaw: zero when going straight. To turn at ω, each foot lands yawed by +ω·T_s/2
         // relative to the pelvis and the stance hip unwinds at −ω while the pelvis turns over it
@@ -269,6 +270,35 @@ impl Controller {
                     self.footstep_offset[i] = (self.footstep_offset[i] - step).clamp(deepest, highest);
                 }
                 self.planned_touchdown[i] = f64::NAN;
+            }
+        }
+    }
+
+    /// Swing toe lead adaptation (`controller.toe_adaptation_gain`): while a foot swings, its toe
+    /// target is the level-sole one plus the foot's offset. The sole's tilt e = level-sole target
+    /// − toe angle = atan2(z_rear − z_front, horizontal length) (rad, + = tip down) is read on the
+    /// first tick of its stance with its contact sensed (`stance_contact_seen`; the clock's stance
+    /// start without sensed contacts), and the offset moves by gain·e, within
+    /// ±`toe_adaptation_limit`: an integral action that lands the sole level.
+    fn adapt_toes(&mut self, q: &[f64], out: &FsmOutput) {
+        let comp = &self.settings.controller;
+        let (gain, limit) = (comp.toe_adaptation_gain, comp.toe_adaptation_limit);
+        for side in [Side::Left, Side::Right] {
+            let i = side.index();
+            let obj = if side == Side::Left { index::LEFT_TOE } else { index::RIGHT_TOE };
+            let osc::ObjectiveKind::Joint { v_index } = self.osc.objectives()[obj].kind else {
+                continue;
+            };
+            let level = self.references[obj].y.x;
+            if !out.mode.in_contact(side) {
+                self.toe_landing_pending[i] = true;
+                self.references[obj].y.x = level + self.toe_offset[i];
+            } else if self.toe_landing_pending[i] && self.stance_contact_seen[i] {
+                self.toe_landing_pending[i] = false;
+                let tilt = level - q[v_index + 1];
+                if gain > 0.0 && tilt.is_finite() {
+                    self.toe_offset[i] = (self.toe_offset[i] + gain * tilt).clamp(-limit, limit);
+                }
             }
         }
     }

@@ -102,6 +102,16 @@ pub struct CompositionSettings {
     /// that lands on its heel or its tip is turned flat by the toe torque that assumption asks
     /// for, in a few ms. [1, 0] = off. Default [1, 0].
     pub stance_toe_torque_ramp: [f64; 2],
+    /// Swing toe lead adaptation (per touchdown): each foot's swing-toe target offset (rad, added
+    /// to the level-sole target while the foot swings) moves by gain·e at each landing, e the
+    /// sole's tilt (rad, + = tip down: level-sole target − toe angle) on the first tick of the
+    /// stance with the foot's contact sensed (the clock's stance start without sensed contacts).
+    /// An integral action on the sole's tilt at landing, which the swing toe's tracking lag and
+    /// the late landings set differently on each model, within ±`toe_adaptation_limit`.
+    /// 0 = off. Default 0.
+    pub toe_adaptation_gain: f64,
+    /// Bound (rad, > 0) on the toe offset of `toe_adaptation_gain`. Default 0.1.
+    pub toe_adaptation_limit: f64,
 }
 
 /// The most touchdowns `footstep_adaptation_average` can span.
@@ -127,6 +137,8 @@ impl Default for CompositionSettings {
             footstep_adaptation_average: 1,
             stance_contact_wait: 0.0,
             stance_toe_torque_ramp: [1.0, 0.0],
+            toe_adaptation_gain: 0.0,
+            toe_adaptation_limit: 0.1,
         }
     }
 }
@@ -253,6 +265,18 @@ impl ControllerSettings {
         if !(finite(from) && finite(over) && (0.0..=1.0).contains(&from) && (0.0..=0.2).contains(&over)) {
             return Err(ControllerError::Setting(format!(
                 "controller.stance_toe_torque_ramp must be [fraction in [0, 1], duration in [0, 0.2] s], got [{from}, {over}]"
+            )));
+        }
+        if !(finite(c.toe_adaptation_gain) && (0.0..=1.0).contains(&c.toe_adaptation_gain)) {
+            return Err(ControllerError::Setting(format!(
+                "controller.toe_adaptation_gain must be in [0, 1], got {}",
+                c.toe_adaptation_gain
+            )));
+        }
+        if !(finite(c.toe_adaptation_limit) && c.toe_adaptation_limit > 0.0 && c.toe_adaptation_limit <= 0.3) {
+            return Err(ControllerError::Setting(format!(
+                "controller.toe_adaptation_limit must be in (0, 0.3] rad, got {}",
+                c.toe_adaptation_limit
             )));
         }
         let [early, late] = c.footstep_adaptation_band;

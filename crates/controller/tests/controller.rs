@@ -493,6 +493,112 @@ fn the_stance_toes_torque_bound_ramps_in() {
     }
 }
 
+/// Per running tick on the stand pose with both toes turned 0.05 rad tip up, with
+/// `controller.toe_adaptation_gain` = `gain` (limit 0.025 rad) and each stance foot's contact
+/// sensed `late` s into its stance (None: no contacts given): (mode, time in the mode, the toe
+/// offsets, the toe objectives' targets [left, right]).
+fn toe_adaptation_ticks(gain: f64, late: Option<f64>) -> Vec<(Mode, f64, [f64; 2], [f64; 2])> {
+    use osc::cassie_objectives::index;
+    let text = without_line(DEFAULT_SETTINGS, "delay_compensation").replacen(
+        "[controller]\n",
+        &format!("[controller]\ndelay_compensation = 0.0\ntoe_adaptation_gain = {gain}\ntoe_adaptation_limit = 0.025\n"),
+        1,
+    );
+    let (mut c, mut q, v) = running_on_stand(&text);
+    let toe_q = [index::LEFT_TOE, index::RIGHT_TOE].map(|o| match c.osc().objectives()[o].kind {
+        osc::ObjectiveKind::Joint { v_index } => v_index + 1,
+        _ => panic!("the toe objectives are joint objectives"),
+    });
+    for i in toe_q {
+        q[i] += 0.05;
+    }
+    let mut ticks = Vec::new();
+    let (mut mode, mut since) = (Mode::LeftStance, 0.0);
+    let mut contacts = late.map(|_| [true, true]);
+    for k in 0..3500 {
+        let t = k as f64 * 1e-3;
+        let (_, info) = c.step(t, &q, &v, Command::default(), contacts);
+        if info.mode != mode {
+            (mode, since) = (info.mode, t);
+        }
+        let r = c.record();
+        if info.activity == Activity::Running {
+            ticks.push((
+                info.mode,
+                t - since,
+                r.toe_offset,
+                [r.objectives[index::LEFT_TOE].y_des[0], r.objectives[index::RIGHT_TOE].y_des[0]],
+            ));
+        }
+        contacts = late.map(|late| {
+            let down = t + 1e-3 - since >= late - 1e-9;
+            match info.activity {
+                Activity::Running => [info.mode == Mode::LeftStance && down, info.mode == Mode::RightStance && down],
+                _ => [true, true],
+            }
+        });
+    }
+    ticks
+}
+
+/// `controller.toe_adaptation_gain`: on the held pose every landing's sole is tilted the same
+/// (the toes turned tip up: a tilt of about −0.05 rad), so each foot's offset moves by gain × that
+/// tilt once per landing, on the first tick of its stance with the contact sensed (the stance's
+/// first tick without sensed contacts, 10 ms into it when sensed 10 ms late), and stops at the
+/// limit; while the foot swings its toe target is the level-sole one (the target with the gain
+/// off) plus the offset.
+#[test]
+fn the_swing_toe_offset_integrates_the_soles_tilt_at_each_landing() {
+    let stance_of = |m: Mode| match m {
+        Mode::LeftStance => Some(0),
+        Mode::RightStance => Some(1),
+        _ => None,
+    };
+    let off = toe_adaptation_ticks(0.0, None);
+    assert!(off.iter().all(|(_, _, o, _)| *o == [0.0, 0.0]), "gain 0: no offset");
+    for (late, step_at) in [(None, 0.0), (Some(0.010), 0.010)] {
+        let on = toe_adaptation_ticks(0.2, late);
+        assert_eq!(on.len(), off.len());
+        let mut steps = [Vec::new(), Vec::new()];
+        for (k, ((mode, s, o, y), (mode_off, _, _, y_off))) in on.iter().zip(&off).enumerate() {
+            assert_eq!(mode, mode_off, "the clock runs alike");
+            let prev = if k > 0 { on[k - 1].2 } else { [0.0; 2] };
+            for i in 0..2 {
+                let side = if i == 0 { fsm::Side::Left } else { fsm::Side::Right };
+                if !mode.in_contact(side) {
+                    assert!(
+                        (y[i] - y_off[i] - o[i]).abs() < 1e-9,
+                        "{mode:?}: toe {i} target {} against level {} + offset {}",
+                        y[i],
+                        y_off[i],
+                        o[i]
+                    );
+                }
+                if o[i] != prev[i] {
+                    assert_eq!(stance_of(*mode), Some(i), "toe {i}'s offset moved outside its stance ({mode:?})");
+                    assert!((s - step_at).abs() < 1.5e-3, "toe {i}'s offset moved {s} s into its stance, not at {step_at}");
+                    steps[i].push(o[i] - prev[i]);
+                }
+            }
+        }
+        for i in 0..2 {
+            let st = &steps[i];
+            let landings = on.windows(2).filter(|w| w[0].0 != w[1].0 && stance_of(w[1].0) == Some(i)).count();
+            // Tip up: a tilt of about -0.05 rad, the same at every landing, until the limit.
+            assert!(st.len() == 3 && landings > 3, "toe {i}: {} steps {st:?} in {landings} landings", st.len());
+            assert!(st[0] < -0.2 * 0.04 && st[0] > -0.2 * 0.06 && (st[1] - st[0]).abs() < 1e-9, "toe {i}: steps {st:?}");
+            let final_offset = on.last().map(|t| t.2[i]).unwrap_or_default();
+            assert!((final_offset + 0.025).abs() < 1e-12, "toe {i}: offset {final_offset}, not held at the limit");
+        }
+    }
+    for bad in ["toe_adaptation_gain = 1.5", "toe_adaptation_gain = -0.1", "toe_adaptation_limit = 0.0", "toe_adaptation_limit = 0.5"] {
+        let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\n{bad}\n"), 1);
+        let err = ControllerSettings::from_toml_str(&text).err().map(|e| e.to_string()).unwrap_or_default();
+        let key = bad.split(' ').next().unwrap_or_default();
+        assert!(err.contains(key), "{bad}: {err}");
+    }
+}
+
 /// Each flight tick's (time in the flight, landing foot's swing-target z, its footstep knot z),
 /// with flights held 30 ms past their plan by a touchdown that is never sensed.
 fn overdue_flight_targets(descend: bool) -> Vec<Vec<(f64, f64, f64)>> {

@@ -234,6 +234,7 @@ fn record_dict<'py>(py: Python<'py>, r: &TickRecord, osc: &osc::Osc) -> PyResult
     d.set_item("ramp", r.ramp)?;
     d.set_item("speed_correction", PyArray1::from_slice(py, &r.speed_correction))?;
     d.set_item("footstep_offset", PyArray1::from_slice(py, &r.footstep_offset))?;
+    d.set_item("toe_offset", PyArray1::from_slice(py, &r.toe_offset))?;
     d.set_item("alpha", r.alpha)?;
     d.set_item("impact_foot", r.impact_foot)?;
     d.set_item("u", PyArray1::from_slice(py, &r.u))?;
