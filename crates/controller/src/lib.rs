@@ -114,6 +114,9 @@ pub struct Controller {
     /// whether its landing's tilt is still to be read (it has swung since its last reading).
     toe_offset: [f64; 2],
     toe_landing_pending: [bool; 2],
+    /// The last stance foot's contact points' mean height (m, world; NaN: no stance yet), for
+    /// `controller.touchdown_height`.
+    stance_ground: f64,
     /// Settling: the other foot (minus pelvis, yaw frame) and the time when settling began.
     settle_from: Vector3<f64>,
     settle_t0: f64,
@@ -253,6 +256,7 @@ impl Controller {
             lateness_history: [[f64::NAN; MAX_ADAPTATION_AVERAGE]; 2],
             toe_offset: [0.0; 2],
             toe_landing_pending: [false; 2],
+            stance_ground: f64::NAN,
             settle_from: Vector3::zeros(),
             settle_t0: 0.0,
             stand_from: Vector3::repeat(f64::NAN),
@@ -497,6 +501,7 @@ impl Controller {
         self.lateness_history = [[f64::NAN; MAX_ADAPTATION_AVERAGE]; 2];
         self.toe_offset = [0.0; 2];
         self.toe_landing_pending = [false; 2];
+        self.stance_ground = f64::NAN;
         self.contact_last = [true; 2];
         self.stand_from = Vector3::repeat(f64::NAN);
         self.stand_yaw = f64::NAN;

@@ -34,12 +34,13 @@ impl Controller {
         // The landing foot's toe origin reaches its footstep `footstep_z` below the pelvis; the
         // stance foot gives the toe origin's height above its contact points.
         let footstep_z = gp.footstep_z.unwrap_or(self.settings.references.raibert.z);
+        let clock_contacts = self.with_kinematic_touchdown(contacts, mode_now);
         let gait_in = GaitInput {
             pelvis_height: k.p_pelvis.z - ground,
             pelvis_vertical_velocity: v[2],
             stance_duration: gp.stance_duration,
             flight_duration: gp.flight_duration,
-            contact: contacts,
+            contact: clock_contacts,
             landing_height: -(footstep_z + self.footstep_offset[mode_now.next_stance_side().index()])
                 + (k.feet[stance_side.index()].z - ground),
         };
@@ -272,6 +273,30 @@ impl Controller {
                 self.planned_touchdown[i] = f64::NAN;
             }
         }
+    }
+
+    /// The contacts the gait clock reads (`controller.touchdown_height`): `contacts`, with the
+    /// landing foot counted down in a flight once its lower contact point is within the height
+    /// (m, world z) of the ground: the last stance foot's lower contact point on its stance's
+    /// last tick. Sensed contacts only (`None` stays `None`); `mode_now`: last tick's.
+    fn with_kinematic_touchdown(&mut self, contacts: Option<[bool; 2]>, mode_now: Mode) -> Option<[bool; 2]> {
+        let mut c = contacts?;
+        let points_z = |side: Side| {
+            let cp = &self.cassie.contacts[side.index()];
+            cp.each_ref().map(|p| dynamics::point_position(&self.data, p.body, &p.point).z)
+        };
+        if let Some(side) = mode_now.stance_side() {
+            let [a, b] = points_z(side);
+            self.stance_ground = a.min(b);
+        } else {
+            let h = self.settings.controller.touchdown_height;
+            let side = mode_now.next_stance_side();
+            let [a, b] = points_z(side);
+            if h > 0.0 && a.min(b) - self.stance_ground < h {
+                c[side.index()] = true;
+            }
+        }
+        Some(c)
     }
 
     /// Swing toe lead adaptation (`controller.toe_adaptation_gain`): while a foot swings, its toe

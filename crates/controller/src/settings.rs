@@ -112,6 +112,13 @@ pub struct CompositionSettings {
     pub toe_adaptation_gain: f64,
     /// Bound (rad, > 0) on the toe offset of `toe_adaptation_gain`. Default 0.1.
     pub toe_adaptation_limit: f64,
+    /// Kinematic touchdown (m, [0, 0.05]): in a flight, the gait clock counts the landing foot
+    /// as down once its lower contact point is within this height of the ground (the last
+    /// stance foot's lower contact point), as well as when its contact is sensed. The
+    /// estimator's spring-deflection flag comes 3–8 ms after the contact; the kinematics see it
+    /// as the foot arrives. Only with sensed contacts (`gait.touchdown` rules); 0 = off.
+    /// Default 0.
+    pub touchdown_height: f64,
 }
 
 /// The most touchdowns `footstep_adaptation_average` can span.
@@ -139,6 +146,7 @@ impl Default for CompositionSettings {
             stance_toe_torque_ramp: [1.0, 0.0],
             toe_adaptation_gain: 0.0,
             toe_adaptation_limit: 0.1,
+            touchdown_height: 0.0,
         }
     }
 }
@@ -277,6 +285,12 @@ impl ControllerSettings {
             return Err(ControllerError::Setting(format!(
                 "controller.toe_adaptation_limit must be in (0, 0.3] rad, got {}",
                 c.toe_adaptation_limit
+            )));
+        }
+        if !(finite(c.touchdown_height) && (0.0..=0.05).contains(&c.touchdown_height)) {
+            return Err(ControllerError::Setting(format!(
+                "controller.touchdown_height must be in [0, 0.05] m, got {}",
+                c.touchdown_height
             )));
         }
         let [early, late] = c.footstep_adaptation_band;

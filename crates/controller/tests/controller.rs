@@ -599,6 +599,51 @@ fn the_swing_toe_offset_integrates_the_soles_tilt_at_each_landing() {
     }
 }
 
+/// The flights' durations (s) over 3.5 s of running on the held stand pose, with
+/// `controller.touchdown_height` = `height` and every contact sensed up (`sensed` false: no
+/// contacts given), the last flight left out (it may be cut off).
+fn flight_durations(height: f64, sensed: bool) -> Vec<f64> {
+    let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\ntouchdown_height = {height}\n"), 1);
+    let (mut c, q, v) = running_on_stand(&text);
+    let (mut flights, mut start) = (Vec::new(), None);
+    for k in 0..3500 {
+        let t = k as f64 * 1e-3;
+        let (_, info) = c.step(t, &q, &v, Command::default(), sensed.then_some([false, false]));
+        let flight = info.activity == Activity::Running && !info.mode.is_stance();
+        match (flight, start) {
+            (true, None) => start = Some(t),
+            (false, Some(t0)) => {
+                flights.push(t - t0);
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    flights
+}
+
+/// `controller.touchdown_height`: on the held stand pose both feet stay at the ground's height,
+/// so with sensed contacts (here never up) the landing foot counts as down at once and every
+/// flight ends at `gait.touchdown.min_flight` (20 ms); off, or without sensed contacts, the
+/// flights take the clock's time (the start ramp's 30 ms, then the schedule's ~0.1 s).
+#[test]
+fn a_landing_foot_at_the_grounds_height_ends_the_flight() {
+    let on = flight_durations(0.01, true);
+    assert!(on.len() >= 6, "{} flights", on.len());
+    for d in &on {
+        assert!((d - 0.02).abs() < 1.5e-3, "flight of {d} s with the foot at the ground's height: {on:?}");
+    }
+    for off in [flight_durations(0.0, true), flight_durations(0.01, false)] {
+        assert!(off.len() >= 4 && off.iter().all(|d| *d > 0.025), "off: {off:?}");
+        assert!(off.iter().any(|d| *d > 0.06), "off: no flight of the schedule's length: {off:?}");
+    }
+    for bad in ["-0.01", "0.2"] {
+        let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\ntouchdown_height = {bad}\n"), 1);
+        let err = ControllerSettings::from_toml_str(&text).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err.contains("touchdown_height"), "{bad}: {err}");
+    }
+}
+
 /// Each flight tick's (time in the flight, landing foot's swing-target z, its footstep knot z),
 /// with flights held 30 ms past their plan by a touchdown that is never sensed.
 fn overdue_flight_targets(descend: bool) -> Vec<Vec<(f64, f64, f64)>> {
