@@ -499,7 +499,7 @@ fn the_stance_toes_torque_bound_ramps_in() {
 /// offsets, the toe objectives' targets [left, right]).
 fn toe_adaptation_ticks(gain: f64, late: Option<f64>) -> Vec<(Mode, f64, [f64; 2], [f64; 2])> {
     use osc::cassie_objectives::index;
-    let text = without_line(DEFAULT_SETTINGS, "delay_compensation").replacen(
+    let text = without_line(&without_line(DEFAULT_SETTINGS, "delay_compensation"), "toe_adaptation_gain").replacen(
         "[controller]\n",
         &format!("[controller]\ndelay_compensation = 0.0\ntoe_adaptation_gain = {gain}\ntoe_adaptation_limit = 0.025\n"),
         1,
@@ -592,10 +592,10 @@ fn the_swing_toe_offset_integrates_the_soles_tilt_at_each_landing() {
         }
     }
     for bad in ["toe_adaptation_gain = 1.5", "toe_adaptation_gain = -0.1", "toe_adaptation_limit = 0.0", "toe_adaptation_limit = 0.5"] {
-        let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\n{bad}\n"), 1);
-        let err = ControllerSettings::from_toml_str(&text).err().map(|e| e.to_string()).unwrap_or_default();
         let key = bad.split(' ').next().unwrap_or_default();
-        assert!(err.contains(key), "{bad}: {err}");
+        let text = without_line(DEFAULT_SETTINGS, key).replacen("[controller]\n", &format!("[controller]\n{bad}\n"), 1);
+        let err = ControllerSettings::from_toml_str(&text).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err.contains(key) && err.contains("must be"), "{bad}: {err}");
     }
 }
 
@@ -603,7 +603,11 @@ fn the_swing_toe_offset_integrates_the_soles_tilt_at_each_landing() {
 /// `controller.touchdown_height` = `height` and every contact sensed up (`sensed` false: no
 /// contacts given), the last flight left out (it may be cut off).
 fn flight_durations(height: f64, sensed: bool) -> Vec<f64> {
-    let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\ntouchdown_height = {height}\n"), 1);
+    let text = without_line(DEFAULT_SETTINGS, "touchdown_height").replacen(
+        "[controller]\n",
+        &format!("[controller]\ntouchdown_height = {height}\n"),
+        1,
+    );
     let (mut c, q, v) = running_on_stand(&text);
     let (mut flights, mut start) = (Vec::new(), None);
     for k in 0..3500 {
@@ -638,9 +642,13 @@ fn a_landing_foot_at_the_grounds_height_ends_the_flight() {
         assert!(off.iter().any(|d| *d > 0.06), "off: no flight of the schedule's length: {off:?}");
     }
     for bad in ["-0.01", "0.2"] {
-        let text = DEFAULT_SETTINGS.replacen("[controller]\n", &format!("[controller]\ntouchdown_height = {bad}\n"), 1);
+        let text = without_line(DEFAULT_SETTINGS, "touchdown_height").replacen(
+            "[controller]\n",
+            &format!("[controller]\ntouchdown_height = {bad}\n"),
+            1,
+        );
         let err = ControllerSettings::from_toml_str(&text).err().map(|e| e.to_string()).unwrap_or_default();
-        assert!(err.contains("touchdown_height"), "{bad}: {err}");
+        assert!(err.contains("touchdown_height") && err.contains("must be"), "{bad}: {err}");
     }
 }
 
