@@ -114,7 +114,7 @@ pub struct Controller {
     /// whether its landing's tilt is still to be read (it has swung since its last reading).
     toe_offset: [f64; 2],
     toe_landing_pending: [bool; 2],
-    /// The last stance foot's contact points' mean height (m, world; NaN: no stance yet), for
+    /// The last stance foot's lower contact point's height (m, world; NaN: no stance yet), for
     /// `controller.touchdown_height`.
     stance_ground: f64,
     /// Settling: the other foot (minus pelvis, yaw frame) and the time when settling began.

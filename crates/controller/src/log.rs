@@ -34,7 +34,7 @@ const SCHEMA: &str = r#"{
     "ramp": {"type": "number", "description": "start ramp of the first strides, 0..1"},
     "speed_correction": {"type": "array", "items": {"type": "number"}, "description": "speed integral's correction to the footstep's velocity command, sagittal and lateral (m/s, yaw frame)"},
     "footstep_offset": {"type": "array", "items": {"type": "number"}, "description": "footstep height offset learned from each foot's touchdown timing, left and right (m, negative = deeper)"},
-    "toe_offset": {"type": "array", "items": {"type": "number"}, "description": "swing toe target offset learned from each toe's error at touchdown, left and right (rad)"},
+    "toe_offset": {"type": "array", "items": {"type": "number"}, "description": "swing toe target offset learned from each sole's tilt at its sensed landings, left and right (rad)"},
     "alpha": {"type": "number", "description": "projection blend"},
     "impact_foot": {"type": "integer", "description": "0 left, 1 right, -1 none"},
     "u": {"type": "array", "items": {"type": "number"}, "description": "motor torques (N m), motor order"},

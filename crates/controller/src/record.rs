@@ -49,8 +49,8 @@ pub struct TickRecord {
     /// Per foot [left, right], the footstep height offset learned from its touchdowns' timing
     /// (m, negative = deeper; `controller.footstep_adaptation_gain`).
     pub footstep_offset: [f64; 2],
-    /// Per foot [left, right], the swing toe's target offset learned from its tracking error at
-    /// touchdown (rad; `controller.toe_adaptation_gain`).
+    /// Per foot [left, right], the swing toe's target offset learned from the sole's tilt at its
+    /// sensed landings (rad; `controller.toe_adaptation_gain`).
     pub toe_offset: [f64; 2],
     /// Projection blend α.
     pub alpha: f64,

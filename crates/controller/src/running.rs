@@ -280,19 +280,20 @@ impl Controller {
     /// (m, world z) of the ground: the last stance foot's lower contact point on its stance's
     /// last tick. Sensed contacts only (`None` stays `None`); `mode_now`: last tick's.
     fn with_kinematic_touchdown(&mut self, contacts: Option<[bool; 2]>, mode_now: Mode) -> Option<[bool; 2]> {
+        let h = self.settings.controller.touchdown_height;
         let mut c = contacts?;
-        let points_z = |side: Side| {
-            let cp = &self.cassie.contacts[side.index()];
-            cp.each_ref().map(|p| dynamics::point_position(&self.data, p.body, &p.point).z)
+        if h <= 0.0 {
+            return Some(c);
+        }
+        let lower_point_z = |side: Side| {
+            let [a, b] = self.cassie.contacts[side.index()].each_ref().map(|p| dynamics::point_position(&self.data, p.body, &p.point).z);
+            a.min(b)
         };
         if let Some(side) = mode_now.stance_side() {
-            let [a, b] = points_z(side);
-            self.stance_ground = a.min(b);
+            self.stance_ground = lower_point_z(side);
         } else {
-            let h = self.settings.controller.touchdown_height;
             let side = mode_now.next_stance_side();
-            let [a, b] = points_z(side);
-            if h > 0.0 && a.min(b) - self.stance_ground < h {
+            if lower_point_z(side) - self.stance_ground < h {
                 c[side.index()] = true;
             }
         }
@@ -308,6 +309,9 @@ impl Controller {
     fn adapt_toes(&mut self, q: &[f64], out: &FsmOutput) {
         let comp = &self.settings.controller;
         let (gain, limit) = (comp.toe_adaptation_gain, comp.toe_adaptation_limit);
+        if gain <= 0.0 {
+            return; // the offsets stay 0
+        }
         for side in [Side::Left, Side::Right] {
             let i = side.index();
             let obj = if side == Side::Left { index::LEFT_TOE } else { index::RIGHT_TOE };
@@ -321,7 +325,7 @@ impl Controller {
             } else if self.toe_landing_pending[i] && self.stance_contact_seen[i] {
                 self.toe_landing_pending[i] = false;
                 let tilt = level - q[v_index + 1];
-                if gain > 0.0 && tilt.is_finite() {
+                if tilt.is_finite() {
                     self.toe_offset[i] = (self.toe_offset[i] + gain * tilt).clamp(-limit, limit);
                 }
             }

@@ -377,27 +377,46 @@ fn late_contact_ticks(wait: f64, late: f64) -> Vec<(Mode, f64, [bool; 2], [f64; 
     );
     let (mut c, q, v) = running_on_stand(&text);
     let mut ticks = Vec::new();
+    run_with_late_contacts(&mut c, &q, &v, 2000, Some(late), |c, mode, since| {
+        let r = c.record();
+        let fz = [r.contact_forces[2] + r.contact_forces[5], r.contact_forces[8] + r.contact_forces[11]];
+        ticks.push((mode, since, r.contact_wait, fz));
+    });
+    ticks
+}
+
+/// Steps `c` on the held pose (`q`, `v`) for `n` ticks of 1 ms with a zero command. With `late`,
+/// the contacts are sensed: both feet while not running, and each stance foot only `late` s into
+/// its stance; `None` gives no contacts. Calls `each(c, mode, time in the mode)` on every running
+/// tick.
+fn run_with_late_contacts(
+    c: &mut Controller,
+    q: &[f64],
+    v: &[f64],
+    n: usize,
+    late: Option<f64>,
+    mut each: impl FnMut(&Controller, Mode, f64),
+) {
     let (mut mode, mut since) = (Mode::LeftStance, 0.0);
-    let mut contacts = Some([true, true]);
-    for k in 0..2000 {
+    let mut contacts = late.map(|_| [true, true]);
+    for k in 0..n {
         let t = k as f64 * 1e-3;
-        let (_, info) = c.step(t, &q, &v, Command::default(), contacts);
+        let (_, info) = c.step(t, q, v, Command::default(), contacts);
         if info.mode != mode {
             (mode, since) = (info.mode, t);
         }
-        let r = c.record();
         if info.activity == Activity::Running {
-            let fz = [r.contact_forces[2] + r.contact_forces[5], r.contact_forces[8] + r.contact_forces[11]];
-            ticks.push((info.mode, t - since, r.contact_wait, fz));
+            each(c, info.mode, t - since);
         }
         // Next tick's sensing: a stance foot is sensed down only `late` s into its stance.
-        let down = t + 1e-3 - since >= late - 1e-9;
-        contacts = Some(match info.activity {
-            Activity::Running => [info.mode == Mode::LeftStance && down, info.mode == Mode::RightStance && down],
-            _ => [true, true],
+        contacts = late.map(|late| {
+            let down = t + 1e-3 - since >= late - 1e-9;
+            match info.activity {
+                Activity::Running => [info.mode == Mode::LeftStance && down, info.mode == Mode::RightStance && down],
+                _ => [true, true],
+            }
         });
     }
-    ticks
 }
 
 /// `controller.stance_contact_wait`: while a stance foot's contact is not yet sensed (here, 10 ms
@@ -513,31 +532,10 @@ fn toe_adaptation_ticks(gain: f64, late: Option<f64>) -> Vec<(Mode, f64, [f64; 2
         q[i] += 0.05;
     }
     let mut ticks = Vec::new();
-    let (mut mode, mut since) = (Mode::LeftStance, 0.0);
-    let mut contacts = late.map(|_| [true, true]);
-    for k in 0..3500 {
-        let t = k as f64 * 1e-3;
-        let (_, info) = c.step(t, &q, &v, Command::default(), contacts);
-        if info.mode != mode {
-            (mode, since) = (info.mode, t);
-        }
+    run_with_late_contacts(&mut c, &q, &v, 3500, late, |c, mode, since| {
         let r = c.record();
-        if info.activity == Activity::Running {
-            ticks.push((
-                info.mode,
-                t - since,
-                r.toe_offset,
-                [r.objectives[index::LEFT_TOE].y_des[0], r.objectives[index::RIGHT_TOE].y_des[0]],
-            ));
-        }
-        contacts = late.map(|late| {
-            let down = t + 1e-3 - since >= late - 1e-9;
-            match info.activity {
-                Activity::Running => [info.mode == Mode::LeftStance && down, info.mode == Mode::RightStance && down],
-                _ => [true, true],
-            }
-        });
-    }
+        ticks.push((mode, since, r.toe_offset, [r.objectives[index::LEFT_TOE].y_des[0], r.objectives[index::RIGHT_TOE].y_des[0]]));
+    });
     ticks
 }
 
