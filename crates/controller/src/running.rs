@@ -7,8 +7,6 @@ use nalgebra::{Vector2, Vector3};
 use osc::Stance;
 use osc::cassie_objectives::{index, mode as osc_mode};
 
-use dynamics::point_position;
-
 use crate::{Controller, Kinematics, Plan, ProjectionWindow, mode_index, ramp};
 
 impl Controller {
@@ -279,28 +277,23 @@ impl Controller {
 
     /// The contacts the gait clock reads (`controller.touchdown_height`): `contacts`, with the
     /// landing foot counted down in a flight once its lower contact point is within the height
-    /// (m, world z) of the ground (the last stance foot's lower contact point on its stance's
-    /// last tick) and, with `controller.touchdown_speed` > 0, moving down slower than that speed
-    /// (m/s, world). Sensed contacts only (`None` stays `None`); `mode_now`: last tick's.
+    /// (m, world z) of the ground: the last stance foot's lower contact point on its stance's
+    /// last tick. Sensed contacts only (`None` stays `None`); `mode_now`: last tick's.
     fn with_kinematic_touchdown(&mut self, contacts: Option<[bool; 2]>, mode_now: Mode) -> Option<[bool; 2]> {
-        let (h, speed) = (self.settings.controller.touchdown_height, self.settings.controller.touchdown_speed);
+        let h = self.settings.controller.touchdown_height;
         let mut c = contacts?;
         if h <= 0.0 {
             return Some(c);
         }
-        let lower_point = |side: Side| {
-            let [a, b] = &self.cassie.contacts[side.index()];
-            let (za, zb) = (point_position(&self.data, a.body, &a.point).z, point_position(&self.data, b.body, &b.point).z);
-            if za <= zb { (za, a) } else { (zb, b) }
+        let lower_point_z = |side: Side| {
+            let [a, b] = self.cassie.contacts[side.index()].each_ref().map(|p| dynamics::point_position(&self.data, p.body, &p.point).z);
+            a.min(b)
         };
         if let Some(side) = mode_now.stance_side() {
-            self.stance_ground = lower_point(side).0;
+            self.stance_ground = lower_point_z(side);
         } else {
             let side = mode_now.next_stance_side();
-            let (z, point) = lower_point(side);
-            let slow = speed <= 0.0
-                || dynamics::point_velocity(&self.cassie.model, &self.data, point.body, &point.point).is_ok_and(|v| v.z > -speed);
-            if z - self.stance_ground < h && slow {
+            if lower_point_z(side) - self.stance_ground < h {
                 c[side.index()] = true;
             }
         }

@@ -119,12 +119,6 @@ pub struct CompositionSettings {
     /// as the foot arrives. Only with sensed contacts (`gait.touchdown` rules); 0 = off.
     /// Default 0.
     pub touchdown_height: f64,
-    /// Speed gate of the kinematic touchdown (m/s, [0, 2]): the landing foot also has to be
-    /// nearly stopped, its lower contact point's downward world velocity under this speed. The
-    /// swing spline lands the foot moving down, so a foot still in the air passes the ground's
-    /// height too fast to count, and one that lands below that height (lower terrain) counts once
-    /// it stops. 0 = no gate (height alone). Default 0.
-    pub touchdown_speed: f64,
 }
 
 /// The most touchdowns `footstep_adaptation_average` can span.
@@ -153,7 +147,6 @@ impl Default for CompositionSettings {
             toe_adaptation_gain: 0.0,
             toe_adaptation_limit: 0.1,
             touchdown_height: 0.0,
-            touchdown_speed: 0.0,
         }
     }
 }
@@ -299,9 +292,6 @@ impl ControllerSettings {
                 "controller.touchdown_height must be in [0, 0.05] m, got {}",
                 c.touchdown_height
             )));
-        }
-        if !(finite(c.touchdown_speed) && (0.0..=2.0).contains(&c.touchdown_speed)) {
-            return Err(ControllerError::Setting(format!("controller.touchdown_speed must be in [0, 2] m/s, got {}", c.touchdown_speed)));
         }
         let [early, late] = c.footstep_adaptation_band;
         if !(finite(early) && finite(late) && early <= late && early.abs() <= 0.1 && late.abs() <= 0.1) {

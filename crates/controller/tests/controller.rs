@@ -601,19 +601,12 @@ fn the_swing_toe_offset_integrates_the_soles_tilt_at_each_landing() {
 /// `controller.touchdown_height` = `height` and every contact sensed up (`sensed` false: no
 /// contacts given), the last flight left out (it may be cut off).
 fn flight_durations(height: f64, sensed: bool) -> Vec<f64> {
-    flight_durations_moving(height, 0.0, 0.0, sensed)
-}
-
-/// [`flight_durations`] with `controller.touchdown_speed = speed` and the pose held but moving
-/// down at `descent` (m/s, the base's vertical velocity: every point of the robot moves with it).
-fn flight_durations_moving(height: f64, speed: f64, descent: f64, sensed: bool) -> Vec<f64> {
-    let text = without_line(&without_line(DEFAULT_SETTINGS, "touchdown_height"), "touchdown_speed").replacen(
+    let text = without_line(DEFAULT_SETTINGS, "touchdown_height").replacen(
         "[controller]\n",
-        &format!("[controller]\ntouchdown_height = {height}\ntouchdown_speed = {speed}\n"),
+        &format!("[controller]\ntouchdown_height = {height}\n"),
         1,
     );
-    let (mut c, q, mut v) = running_on_stand(&text);
-    v[2] = -descent;
+    let (mut c, q, v) = running_on_stand(&text);
     let (mut flights, mut start) = (Vec::new(), None);
     for k in 0..3500 {
         let t = k as f64 * 1e-3;
@@ -654,31 +647,6 @@ fn a_landing_foot_at_the_grounds_height_ends_the_flight() {
         );
         let err = ControllerSettings::from_toml_str(&text).err().map(|e| e.to_string()).unwrap_or_default();
         assert!(err.contains("touchdown_height") && err.contains("must be"), "{bad}: {err}");
-    }
-}
-
-/// `controller.touchdown_speed`: the same held pose, moving down at 1 m/s, is a foot still in
-/// the air to a 0.5 m/s gate (the flights take the clock's time) and one on the ground to a
-/// 1.5 m/s gate (every flight ends at `gait.touchdown.min_flight`); at rest the 0.5 m/s gate
-/// passes it. Out-of-range speeds are refused by name.
-#[test]
-fn a_landing_foot_still_moving_down_does_not_end_the_flight() {
-    let at_rest = flight_durations_moving(0.01, 0.5, 0.0, true);
-    let slow_gate = flight_durations_moving(0.01, 0.5, 1.0, true);
-    let fast_gate = flight_durations_moving(0.01, 1.5, 1.0, true);
-    for on in [&at_rest, &fast_gate] {
-        assert!(on.len() >= 6 && on.iter().all(|d| (d - 0.02).abs() < 1.5e-3), "gate passed: {on:?}");
-    }
-    assert!(slow_gate.len() >= 4 && slow_gate.iter().all(|d| *d > 0.025), "gate shut: {slow_gate:?}");
-    assert!(slow_gate.iter().any(|d| *d > 0.06), "gate shut: no flight of the schedule's length: {slow_gate:?}");
-    for bad in ["-0.1", "2.5", "nan"] {
-        let text = without_line(DEFAULT_SETTINGS, "touchdown_speed").replacen(
-            "[controller]\n",
-            &format!("[controller]\ntouchdown_speed = {bad}\n"),
-            1,
-        );
-        let err = ControllerSettings::from_toml_str(&text).err().map(|e| e.to_string()).unwrap_or_default();
-        assert!(err.contains("touchdown_speed") && err.contains("[0, 2] m/s"), "{bad}: {err}");
     }
 }
 
