@@ -2,7 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 mod common;
 
-use common::{stand, without_line};
+use common::{held_pose_settings, stand, without_line};
 use controller::{Controller, ControllerSettings, DEFAULT_SETTINGS};
 use fsm::{Activity, Command, Mode};
 use osc::QpStatus;
@@ -518,7 +518,7 @@ fn the_stance_toes_torque_bound_ramps_in() {
 /// offsets, the toe objectives' targets [left, right]).
 fn toe_adaptation_ticks(gain: f64, late: Option<f64>) -> Vec<(Mode, f64, [f64; 2], [f64; 2])> {
     use osc::cassie_objectives::index;
-    let text = without_line(&without_line(DEFAULT_SETTINGS, "delay_compensation"), "toe_adaptation_gain").replacen(
+    let text = without_line(&without_line(&held_pose_settings(), "delay_compensation"), "toe_adaptation_gain").replacen(
         "[controller]\n",
         &format!("[controller]\ndelay_compensation = 0.0\ntoe_adaptation_gain = {gain}\ntoe_adaptation_limit = 0.025\n"),
         1,
@@ -654,7 +654,7 @@ fn a_landing_foot_at_the_grounds_height_ends_the_flight() {
 /// with flights held 30 ms past their plan by a touchdown that is never sensed.
 fn overdue_flight_targets(descend: bool) -> Vec<Vec<(f64, f64, f64)>> {
     use osc::cassie_objectives::index;
-    let text = DEFAULT_SETTINGS.replace("max_flight_extension = 0.0", "max_flight_extension = 0.03");
+    let text = held_pose_settings().replace("max_flight_extension = 0.0", "max_flight_extension = 0.03");
     let text = format!("{text}\n[references.swing]\ndescend_when_overdue = {descend}\n");
     let settings = ControllerSettings::from_toml_str(&text).expect("settings");
     assert_eq!(settings.references.swing.descend_when_overdue, descend);
@@ -738,7 +738,7 @@ type Landing = (usize, f64, f64);
 /// with negative values, ending the flight that long in). Touchdowns: (foot, offset after it, the
 /// lateness imposed).
 fn adapted_footsteps_alternating(extra: &str, late: [f64; 2], ticks: usize) -> (Vec<Landing>, Vec<(usize, f64, f64)>) {
-    let text = without_line(DEFAULT_SETTINGS, "footstep_adaptation_gain").replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
+    let text = without_line(&held_pose_settings(), "footstep_adaptation_gain").replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
     let settings = ControllerSettings::from_toml_str(&text).expect("settings");
     let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
     let (q, v) = stand();
