@@ -114,11 +114,9 @@ pub struct Controller {
     /// whether its landing's tilt is still to be read (it has swung since its last reading).
     toe_offset: [f64; 2],
     toe_landing_pending: [bool; 2],
-    /// The ground of `controller.touchdown_height` (m, world; NaN: no stance yet): the lowest
-    /// height of the stance foot's contact points over the last stance, and whether that stance
-    /// is under way (its minimum still open).
+    /// The last stance foot's lower contact point's height (m, world; NaN: no stance yet), for
+    /// `controller.touchdown_height`.
     stance_ground: f64,
-    stance_ground_open: bool,
     /// Settling: the other foot (minus pelvis, yaw frame) and the time when settling began.
     settle_from: Vector3<f64>,
     settle_t0: f64,
@@ -259,7 +257,6 @@ impl Controller {
             toe_offset: [0.0; 2],
             toe_landing_pending: [false; 2],
             stance_ground: f64::NAN,
-            stance_ground_open: false,
             settle_from: Vector3::zeros(),
             settle_t0: 0.0,
             stand_from: Vector3::repeat(f64::NAN),
@@ -505,7 +502,6 @@ impl Controller {
         self.toe_offset = [0.0; 2];
         self.toe_landing_pending = [false; 2];
         self.stance_ground = f64::NAN;
-        self.stance_ground_open = false;
         self.contact_last = [true; 2];
         self.stand_from = Vector3::repeat(f64::NAN);
         self.stand_yaw = f64::NAN;

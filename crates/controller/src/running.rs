@@ -290,11 +290,8 @@ impl Controller {
             a.min(b)
         };
         if let Some(side) = mode_now.stance_side() {
-            let z = lower_point_z(side);
-            self.stance_ground = if self.stance_ground_open { self.stance_ground.min(z) } else { z };
-            self.stance_ground_open = true;
+            self.stance_ground = lower_point_z(side);
         } else {
-            self.stance_ground_open = false;
             let side = mode_now.next_stance_side();
             if lower_point_z(side) - self.stance_ground < h {
                 c[side.index()] = true;
