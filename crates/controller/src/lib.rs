@@ -15,7 +15,7 @@ mod settings;
 mod standing;
 
 use dynamics::cassie::{NQ, NV};
-use dynamics::{Cassie, Data, forward_kinematics, forward_kinematics_vel, integrate, point_position};
+use dynamics::{Cassie, Data, forward_kinematics_vel, integrate, point_position};
 use fsm::{
     Activity, Command, CommandFilter, Fsm, GaitInput, GaitPoint, GaitRequest, GaitSchedule, HeadingReference, Mode, SequenceOutput,
     Sequencer, Side,
@@ -78,11 +78,6 @@ pub struct StepInfo {
 pub struct Controller {
     cassie: Cassie,
     data: Data,
-    /// Kinematics of the state as given, when the plan runs on a predicted one
-    /// (`controller.delay_compensation`): the kinematic touchdown reads the feet here.
-    data_given: Data,
-    /// `data_given` holds this tick's given state.
-    given_kinematics: bool,
     settings: ControllerSettings,
     fsm: Fsm,
     /// The gait clock has been restarted for the current run.
@@ -227,12 +222,9 @@ impl Controller {
         let filter = CommandFilter::new(settings.references.command).map_err(|e| ControllerError::Fsm(e.to_string()))?;
         let heading = HeadingReference::new(settings.references.heading).map_err(|e| ControllerError::Fsm(e.to_string()))?;
         let data = Data::new(&cassie.model);
-        let data_given = Data::new(&cassie.model);
         Ok(Controller {
             cassie,
             data,
-            data_given,
-            given_kinematics: false,
             settings,
             fsm,
             fsm_started: false,
@@ -362,11 +354,6 @@ impl Controller {
         let (mut q_ahead, mut v_ahead) = ([0.0; NQ], [0.0; NV]);
         let tau = self.settings.controller.delay_compensation;
         let (q, v) = if tau > 0.0 && self.predict(q, v, tau, &mut q_ahead, &mut v_ahead) { (&q_ahead[..], &v_ahead[..]) } else { (q, v) };
-        // The kinematic touchdown compares the feet as they are, not as predicted.
-        self.given_kinematics = self.settings.controller.touchdown_height > 0.0
-            && !self.settings.controller.touchdown_predicted
-            && !std::ptr::eq(q.as_ptr(), q_given.as_ptr())
-            && forward_kinematics(&self.cassie.model, &mut self.data_given, q_given).is_ok();
         let t0 = *self.t_start.get_or_insert(t);
         let dt = if self.record.t > 0.0 || t > t0 { (t - self.t_last).clamp(0.0, 0.01) } else { self.settings.controller.dt };
         let backwards = t.is_nan() || t < self.t_last;

@@ -278,18 +278,15 @@ impl Controller {
     /// The contacts the gait clock reads (`controller.touchdown_height`): `contacts`, with the
     /// landing foot counted down in a flight once its lower contact point is within the height
     /// (m, world z) of the ground: the last stance foot's lower contact point on its stance's
-    /// last tick. Both heights are on the state as given, not the one predicted
-    /// `controller.delay_compensation` ahead. Sensed contacts only (`None` stays `None`);
-    /// `mode_now`: last tick's.
+    /// last tick. Sensed contacts only (`None` stays `None`); `mode_now`: last tick's.
     fn with_kinematic_touchdown(&mut self, contacts: Option<[bool; 2]>, mode_now: Mode) -> Option<[bool; 2]> {
         let h = self.settings.controller.touchdown_height;
         let mut c = contacts?;
         if h <= 0.0 {
             return Some(c);
         }
-        let data = if self.given_kinematics { &self.data_given } else { &self.data };
         let lower_point_z = |side: Side| {
-            let [a, b] = self.cassie.contacts[side.index()].each_ref().map(|p| dynamics::point_position(data, p.body, &p.point).z);
+            let [a, b] = self.cassie.contacts[side.index()].each_ref().map(|p| dynamics::point_position(&self.data, p.body, &p.point).z);
             a.min(b)
         };
         if let Some(side) = mode_now.stance_side() {

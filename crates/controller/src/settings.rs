@@ -119,9 +119,6 @@ pub struct CompositionSettings {
     /// as the foot arrives. Only with sensed contacts (`gait.touchdown` rules); 0 = off.
     /// Default 0.
     pub touchdown_height: f64,
-    /// The kinematic touchdown reads the feet on the state predicted `delay_compensation` ahead
-    /// (the plan's state) instead of the state as given. Default false.
-    pub touchdown_predicted: bool,
 }
 
 /// The most touchdowns `footstep_adaptation_average` can span.
@@ -150,7 +147,6 @@ impl Default for CompositionSettings {
             toe_adaptation_gain: 0.0,
             toe_adaptation_limit: 0.1,
             touchdown_height: 0.0,
-            touchdown_predicted: false,
         }
     }
 }

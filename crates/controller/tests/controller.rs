@@ -601,31 +601,17 @@ fn the_swing_toe_offset_integrates_the_soles_tilt_at_each_landing() {
 /// `controller.touchdown_height` = `height` and every contact sensed up (`sensed` false: no
 /// contacts given), the last flight left out (it may be cut off).
 fn flight_durations(height: f64, sensed: bool) -> Vec<f64> {
-    flight_durations_rising(&touchdown_settings(height, ""), sensed, 0.0)
-}
-
-/// The shipped settings with `controller.touchdown_height` at `height` (m) and `extra` lines in
-/// `[controller]`.
-fn touchdown_settings(height: f64, extra: &str) -> String {
-    without_line(DEFAULT_SETTINGS, "touchdown_height").replacen(
+    let text = without_line(DEFAULT_SETTINGS, "touchdown_height").replacen(
         "[controller]\n",
-        &format!("[controller]\ntouchdown_height = {height}\n{extra}"),
+        &format!("[controller]\ntouchdown_height = {height}\n"),
         1,
-    )
-}
-
-/// Each flight's duration (s) over 3.5 s of running on the held stand pose, with sensed contacts
-/// (never up) or none, and the base's vertical velocity `rise` (m/s, up) in flights: the pose as
-/// given stays put, the pose predicted `delay_compensation` ahead rises by `rise` × τ.
-fn flight_durations_rising(text: &str, sensed: bool, rise: f64) -> Vec<f64> {
-    let (mut c, q, v) = running_on_stand(text);
+    );
+    let (mut c, q, v) = running_on_stand(&text);
     let (mut flights, mut start) = (Vec::new(), None);
-    let mut v_now = v.clone();
     for k in 0..3500 {
         let t = k as f64 * 1e-3;
-        let (_, info) = c.step(t, &q, &v_now, Command::default(), sensed.then_some([false, false]));
+        let (_, info) = c.step(t, &q, &v, Command::default(), sensed.then_some([false, false]));
         let flight = info.activity == Activity::Running && !info.mode.is_stance();
-        v_now[2] = if flight { rise } else { v[2] };
         match (flight, start) {
             (true, None) => start = Some(t),
             (false, Some(t0)) => {
@@ -636,26 +622,6 @@ fn flight_durations_rising(text: &str, sensed: bool, rise: f64) -> Vec<f64> {
         }
     }
     flights
-}
-
-/// `controller.touchdown_predicted`: with the base rising at 2 m/s in flights, the held pose
-/// predicted 3 ms ahead (`delay_compensation`) has the landing foot 6 mm up, over the 3 mm
-/// height, while the pose as given has it at the ground's. Read on the given state (the
-/// default) the flag ends every flight at `min_flight` (20 ms); read on the prediction it
-/// never comes, and the flights take the clock's time.
-#[test]
-fn the_kinematic_touchdown_reads_the_feet_as_given_not_as_predicted() {
-    let settings = ControllerSettings::from_toml_str(&touchdown_settings(0.003, "")).expect("settings");
-    assert!(!settings.controller.touchdown_predicted);
-    assert!((settings.controller.delay_compensation - 0.003).abs() < 1e-12, "the test needs the shipped 3 ms");
-    let given = flight_durations_rising(&touchdown_settings(0.003, ""), true, 2.0);
-    assert!(given.len() >= 6 && given.iter().all(|d| (d - 0.02).abs() < 1.5e-3), "given: {given:?}");
-    let predicted = flight_durations_rising(&touchdown_settings(0.003, "touchdown_predicted = true\n"), true, 2.0);
-    assert!(predicted.len() >= 4 && predicted.iter().all(|d| *d > 0.025), "predicted: {predicted:?}");
-    assert!(predicted.iter().any(|d| *d > 0.06), "predicted: no flight of the schedule's length: {predicted:?}");
-    // Without the rise the prediction is the held pose too, and the flag comes.
-    let still = flight_durations_rising(&touchdown_settings(0.003, "touchdown_predicted = true\n"), true, 0.0);
-    assert!(still.iter().all(|d| (d - 0.02).abs() < 1.5e-3), "predicted, still: {still:?}");
 }
 
 /// `controller.touchdown_height`: on the held stand pose both feet stay at the ground's height,
@@ -772,8 +738,7 @@ type Landing = (usize, f64, f64);
 /// with negative values, ending the flight that long in). Touchdowns: (foot, offset after it, the
 /// lateness imposed).
 fn adapted_footsteps_alternating(extra: &str, late: [f64; 2], ticks: usize) -> (Vec<Landing>, Vec<(usize, f64, f64)>) {
-    let text =
-        without_line(&held_pose_settings(), "footstep_adaptation_gain").replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
+    let text = without_line(&held_pose_settings(), "footstep_adaptation_gain").replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
     let settings = ControllerSettings::from_toml_str(&text).expect("settings");
     let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
     let (q, v) = stand();
