@@ -296,7 +296,7 @@ impl Controller {
             if self.settings.controller.stance_contact_wait > 0.0 {
                 // The wait ends on the kinematic touchdown too (read by `running_plan`); the
                 // ground is the last stance's until this foot is down.
-                let down = self.stance_ground.is_nan() || z - self.stance_ground < h;
+                let down = !(z - self.stance_ground >= h);
                 c[side.index()] |= down;
                 if c[side.index()] {
                     self.stance_ground = z;
