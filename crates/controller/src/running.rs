@@ -63,7 +63,7 @@ impl Controller {
                 self.stance_contact_seen[i] = false;
                 continue;
             }
-            let down = clock_contacts.map(|c| c[i]);
+            let down = contacts.map(|c| c[i]);
             self.stance_contact_seen[i] |= down.unwrap_or(true);
             waiting[i] = wait > 0.0 && !self.stance_contact_seen[i] && out.time_in_mode < wait && self.last_swing[i].is_some();
         }
@@ -278,9 +278,7 @@ impl Controller {
     /// The contacts the gait clock reads (`controller.touchdown_height`): `contacts`, with the
     /// landing foot counted down in a flight once its lower contact point is within the height
     /// (m, world z) of the ground: the last stance foot's lower contact point on its stance's
-    /// last tick. With `controller.stance_contact_wait`, a stance foot is counted down the same
-    /// way (against the last stance's ground, kept until it is down), which ends its wait.
-    /// Sensed contacts only (`None` stays `None`); `mode_now`: last tick's.
+    /// last tick. Sensed contacts only (`None` stays `None`); `mode_now`: last tick's.
     fn with_kinematic_touchdown(&mut self, contacts: Option<[bool; 2]>, mode_now: Mode) -> Option<[bool; 2]> {
         let h = self.settings.controller.touchdown_height;
         let mut c = contacts?;
@@ -292,18 +290,7 @@ impl Controller {
             a.min(b)
         };
         if let Some(side) = mode_now.stance_side() {
-            let z = lower_point_z(side);
-            if self.settings.controller.stance_contact_wait > 0.0 {
-                // The wait ends on the kinematic touchdown too (read by `running_plan`); the
-                // ground is the last stance's until this foot is down.
-                let down = !(z - self.stance_ground >= h);
-                c[side.index()] |= down;
-                if c[side.index()] {
-                    self.stance_ground = z;
-                }
-            } else {
-                self.stance_ground = z;
-            }
+            self.stance_ground = lower_point_z(side);
         } else {
             let side = mode_now.next_stance_side();
             if lower_point_z(side) - self.stance_ground < h {

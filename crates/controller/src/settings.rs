@@ -89,8 +89,7 @@ pub struct CompositionSettings {
     pub footstep_adaptation_average: usize,
     /// Longest wait (s) for the stance foot's sensed contact at the start of its stance. The
     /// clock may start a stance before the foot is down (a late landing); until the foot's
-    /// contact is sensed (or, with `touchdown_height`, its lower contact point is within that
-    /// height of the last stance's ground), or this long into the stance, the QP keeps that foot as a swing foot
+    /// contact is sensed, or this long into the stance, the QP keeps that foot as a swing foot
     /// (the flight's objectives and no contact forces; the foot goes on down its swing spline
     /// past the touchdown, `references.swing.max_overdue_descent`) while the clock runs on.
     /// Without it the QP holds the airborne foot as a contact and its toe turns the sole

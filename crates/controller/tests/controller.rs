@@ -370,14 +370,9 @@ fn the_schedules_footstep_height_is_the_swing_targets() {
 /// vertical contact force on each foot), with each foot's contact sensed only from `late` s into
 /// its own stance, and `controller.stance_contact_wait` = `wait`.
 fn late_contact_ticks(wait: f64, late: f64) -> Vec<(Mode, f64, [bool; 2], [f64; 2])> {
-    late_contact_ticks_with(wait, late, 0.0)
-}
-
-/// [`late_contact_ticks`] with `controller.touchdown_height` = `touchdown_height` (m; 0 = off).
-fn late_contact_ticks_with(wait: f64, late: f64, touchdown_height: f64) -> Vec<(Mode, f64, [bool; 2], [f64; 2])> {
-    let text = without_line(&without_line(DEFAULT_SETTINGS, "delay_compensation"), "touchdown_height").replacen(
+    let text = without_line(DEFAULT_SETTINGS, "delay_compensation").replacen(
         "[controller]\n",
-        &format!("[controller]\ndelay_compensation = 0.0\nstance_contact_wait = {wait}\ntouchdown_height = {touchdown_height}\n"),
+        &format!("[controller]\ndelay_compensation = 0.0\nstance_contact_wait = {wait}\n"),
         1,
     );
     let (mut c, q, v) = running_on_stand(&text);
@@ -455,28 +450,6 @@ fn a_stance_foot_not_yet_down_is_kept_swinging_within_the_wait() {
     let bad = DEFAULT_SETTINGS.replacen("[controller]\n", "[controller]\nstance_contact_wait = 0.5\n", 1);
     let err = ControllerSettings::from_toml_str(&bad).err().map(|e| e.to_string()).unwrap_or_default();
     assert!(err.contains("stance_contact_wait"), "{err}");
-}
-
-/// `controller.stance_contact_wait` with `touchdown_height`: on the held stand pose both feet are
-/// at the ground's height, so the kinematic touchdown counts each stance foot down at once and
-/// no stance tick waits, although the contacts are sensed only 10 ms into each stance; with the
-/// same late contacts and no kinematic touchdown, the first 10 ms of each stance wait.
-#[test]
-fn the_kinematic_touchdown_ends_the_stance_contact_wait() {
-    let stance = |m: &Mode| match m {
-        Mode::LeftStance => Some(0),
-        Mode::RightStance => Some(1),
-        _ => None,
-    };
-    let with = late_contact_ticks_with(0.03, 0.010, 0.003);
-    let stances: Vec<_> = with.iter().filter_map(|(m, s, w, f)| stance(m).map(|i| (*s, w[i], f[i]))).collect();
-    assert!(stances.len() > 500, "the gait has stances: {}", stances.len());
-    assert!(stances.iter().all(|(_, waiting, _)| !waiting), "a stance tick waited with the foot at the ground's height");
-    assert!(stances.iter().any(|(s, _, fz)| *s < 0.005 && *fz > 1.0), "the QP carries the foot from the stance's start");
-    let without = late_contact_ticks_with(0.03, 0.010, 0.0);
-    let waited = without.iter().filter(|(m, s, w, _)| stance(m).is_some_and(|i| *s < 0.009 && w[i])).count();
-    let early = without.iter().filter(|(m, s, _, _)| stance(m).is_some() && *s < 0.009).count();
-    assert!(early > 20 && waited == early, "without it: {waited} of {early} early stance ticks waited");
 }
 
 /// Per running tick on the held stand pose over 1.5 s: (mode, time in the mode, the toe motors'
@@ -765,8 +738,7 @@ type Landing = (usize, f64, f64);
 /// with negative values, ending the flight that long in). Touchdowns: (foot, offset after it, the
 /// lateness imposed).
 fn adapted_footsteps_alternating(extra: &str, late: [f64; 2], ticks: usize) -> (Vec<Landing>, Vec<(usize, f64, f64)>) {
-    let text =
-        without_line(&held_pose_settings(), "footstep_adaptation_gain").replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
+    let text = without_line(&held_pose_settings(), "footstep_adaptation_gain").replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
     let settings = ControllerSettings::from_toml_str(&text).expect("settings");
     let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
     let (q, v) = stand();
