@@ -227,3 +227,16 @@ def test_lost_samples_reach_the_estimator_as_a_bridged_gap():
     assert obs.statuses.get("lost") == 40, obs.statuses
     assert obs.statuses.get("bridged_gap") == 1, obs.statuses
     assert abs(obs.q_est[2] - obs.q_true[2]) < 0.01
+
+
+def test_accel_bias_is_drawn_per_seed_within_its_bound():
+    b = S.build(S.parse("accel_bias=0.08"), 3, 10.0)
+    assert len(b.accel_bias) == 3 and all(abs(x) <= 0.08 for x in b.accel_bias)
+    assert max(abs(x) for x in b.accel_bias) > 0.0
+    assert b.draws == {"accel_bias": b.accel_bias}
+    assert S.build(S.parse("accel_bias=0.08"), 3, 10.0).accel_bias == b.accel_bias
+    assert S.build(S.parse("accel_bias=0.08"), 4, 10.0).accel_bias != b.accel_bias
+    # Composed with another source, the same seed draws the same bias.
+    assert S.build(S.parse("accel_bias=0.08+timing=0.03"), 3, 10.0).accel_bias == b.accel_bias
+    assert S.build(S.parse("none"), 3, 10.0).accel_bias is None
+    assert S.describe("accel_bias", 0.08) == "accelerometer bias ±0.08 m/s²"

@@ -253,6 +253,33 @@ def test_a_condition_can_set_the_estimators_settings():
         trials.CONDITIONS.pop("nogap", None)
 
 
+def test_the_accel_bias_source_reaches_the_estimators_imu(monkeypatch):
+    """``accel_bias``: the trial's simulated IMU gets the seed's drawn bias in place of the
+    default one; without the estimator the source is refused."""
+    from cassie_control import estimation
+    from cassie_control import sources as S
+
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def fake(**kwargs):
+        seen.update(kwargs)
+        raise Stop
+
+    monkeypatch.setattr(estimation, "EstimatorObserver", fake)
+    with pytest.raises(Stop):
+        trials.run_trial(trials.make_spec(1.0, "off", "accel_bias=0.08", 5, 2.0, state="robot"))
+    assert seen["accel_bias"] == S.build(S.parse("accel_bias=0.08"), 5, 2.0).accel_bias
+    seen.clear()
+    with pytest.raises(Stop):
+        trials.run_trial(trials.make_spec(1.0, "off", "none", 5, 2.0, state="robot"))
+    assert "accel_bias" not in seen  # the observer's default bias
+    with pytest.raises(ValueError, match="needs --state est or robot"):
+        trials.run_trial(trials.make_spec(1.0, "off", "accel_bias=0.08", 0, 2.0, state="true"))
+
+
 def test_a_cell_that_repeats_one_run_says_so():
     """A deterministic cell (the payload on the true state) gives every seed the same run: the
     table says "one distinct run" instead of implying 16 independent trials; a cell whose trials

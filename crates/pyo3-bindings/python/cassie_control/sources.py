@@ -37,6 +37,11 @@ Sources (``SOURCES``; magnitude units in brackets):
   on: in a burst the state estimator gets no sample, the controller does not tick and the motors
   keep its last command (the robot link drops packets: bursts of 9–13 ms, a few a minute, in the
   binary's runs against the bridge). Needs the estimator (``--state est`` or ``robot``).
+- ``accel_bias`` [m/s²]: the simulated IMU's constant accelerometer bias, each axis (IMU frame)
+  uniform in ±magnitude, in place of ``estimation.ACCEL_BIAS`` (the same bias in every trial
+  otherwise). The horizontal bias is barely observable when running straight and tilts the
+  estimate (0.06 m/s² ≈ 6 mrad of pitch), which moves one foot's estimated height against the
+  other's. Needs the estimator (``--state est`` or ``robot``).
 - ``model`` [fraction]: the earlier campaigns' composite, kept as shorthand: ``mass`` and
   ``stiffness`` at the same magnitude.
 
@@ -59,7 +64,7 @@ from . import terrain as T
 SOURCES: dict[str, tuple[int, str]] = {
     "none": (0, ""), "terrain": (1, "m"), "timing": (2, "s"), "push": (3, "N"), "model": (4, "×"),
     "payload": (5, "kg"), "mass": (6, "×"), "stiffness": (7, "×"), "contact": (8, "s"), "height": (9, "m"),
-    "delay": (10, "s"), "loss": (11, "s"),
+    "delay": (10, "s"), "loss": (11, "s"), "accel_bias": (12, "m/s²"),
 }
 #: The control period the ``delay`` source counts in (s).
 TICK = 1e-3
@@ -122,6 +127,7 @@ def describe(name: str, mag: float) -> str:
         "height": lambda: f"start height ±{mag * 100:g} cm",
         "delay": lambda: f"delay +{mag * 1000:g} ms",
         "loss": lambda: f"sample loss {mag * 1000:g} ms bursts",
+        "accel_bias": lambda: f"accelerometer bias ±{mag:g} m/s²",
     }[name]()
 
 
@@ -158,6 +164,8 @@ class Built:
     draws: dict
     #: Intervals [t0, t1) (s) in which the estimator gets no sensor sample (``loss``).
     lost_samples: list = dataclasses.field(default_factory=list)
+    #: The simulated IMU's accelerometer bias (m/s², IMU frame; ``accel_bias``), or None: the default.
+    accel_bias: list | None = None
 
 
 def _free_body(m: mujoco.MjModel) -> int:
@@ -348,9 +356,11 @@ def build(sources: Sequence[Sequence], seed: int, duration: float, path=None, jo
         elif name == "loss":
             lost = loss_bursts(gen, mag, duration)
             draws["loss_bursts"] = len(lost)
+        elif name == "accel_bias":
+            draws["accel_bias"] = [round(float(x), 4) for x in gen.uniform(-mag, mag, 3)]
     mujoco.mj_setConst(m, mujoco.MjData(m))  # subtree masses etc. after the mass edits
     perturb = None if not hooks else hooks[0] if len(hooks) == 1 else T.Chain(*hooks)
-    return Built(m, perturb, offset, draws, lost if "loss" in names else [])
+    return Built(m, perturb, offset, draws, lost if "loss" in names else [], draws.get("accel_bias"))
 
 
 def loss_bursts(gen: np.random.Generator, length: float, duration: float) -> list[tuple[float, float]]:
