@@ -240,3 +240,14 @@ def test_accel_bias_is_drawn_per_seed_within_its_bound():
     assert S.build(S.parse("accel_bias=0.08+timing=0.03"), 3, 10.0).accel_bias == b.accel_bias
     assert S.build(S.parse("none"), 3, 10.0).accel_bias is None
     assert S.describe("accel_bias", 0.08) == "accelerometer bias ±0.08 m/s²"
+
+
+def test_gyro_bias_is_drawn_per_seed_apart_from_the_accelerometers():
+    b = S.build(S.parse("gyro_bias=0.005+accel_bias=0.08"), 3, 10.0)
+    assert len(b.gyro_bias) == 3 and all(abs(x) <= 0.005 for x in b.gyro_bias)
+    assert max(abs(x) for x in b.gyro_bias) > 0.0
+    assert b.draws["gyro_bias"] == b.gyro_bias
+    # Each source draws from its own generator: adding the gyro's leaves the accelerometer's.
+    assert b.accel_bias == S.build(S.parse("accel_bias=0.08"), 3, 10.0).accel_bias
+    assert S.build(S.parse("gyro_bias=0.005"), 4, 10.0).gyro_bias != S.build(S.parse("gyro_bias=0.005"), 3, 10.0).gyro_bias
+    assert S.build(S.parse("accel_bias=0.08"), 3, 10.0).gyro_bias is None

@@ -253,9 +253,9 @@ def test_a_condition_can_set_the_estimators_settings():
         trials.CONDITIONS.pop("nogap", None)
 
 
-def test_the_accel_bias_source_reaches_the_estimators_imu(monkeypatch):
-    """``accel_bias``: the trial's simulated IMU gets the seed's drawn bias in place of the
-    default one; without the estimator the source is refused."""
+def test_the_imu_bias_sources_reach_the_estimators_imu(monkeypatch):
+    """``accel_bias`` and ``gyro_bias``: the trial's simulated IMU gets the seed's drawn bias in
+    place of the default one; without the estimator the sources are refused."""
     from cassie_control import estimation
     from cassie_control import sources as S
 
@@ -272,12 +272,19 @@ def test_the_accel_bias_source_reaches_the_estimators_imu(monkeypatch):
     with pytest.raises(Stop):
         trials.run_trial(trials.make_spec(1.0, "off", "accel_bias=0.08", 5, 2.0, state="robot"))
     assert seen["accel_bias"] == S.build(S.parse("accel_bias=0.08"), 5, 2.0).accel_bias
+    assert "gyro_bias" not in seen
+    seen.clear()
+    with pytest.raises(Stop):
+        trials.run_trial(trials.make_spec(1.0, "off", "gyro_bias=0.005", 5, 2.0, state="est"))
+    assert seen["gyro_bias"] == S.build(S.parse("gyro_bias=0.005"), 5, 2.0).gyro_bias
     seen.clear()
     with pytest.raises(Stop):
         trials.run_trial(trials.make_spec(1.0, "off", "none", 5, 2.0, state="robot"))
     assert "accel_bias" not in seen  # the observer's default bias
     with pytest.raises(ValueError, match="needs --state est or robot"):
         trials.run_trial(trials.make_spec(1.0, "off", "accel_bias=0.08", 0, 2.0, state="true"))
+    with pytest.raises(ValueError, match="'gyro_bias' biases the estimator's IMU"):
+        trials.run_trial(trials.make_spec(1.0, "off", "gyro_bias=0.005", 0, 2.0, state="true"))
 
 
 def test_a_cell_that_repeats_one_run_says_so():

@@ -42,6 +42,8 @@ Sources (``SOURCES``; magnitude units in brackets):
   otherwise). The horizontal bias is barely observable when running straight and tilts the
   estimate (0.06 m/s² ≈ 6 mrad of pitch), which moves one foot's estimated height against the
   other's. Needs the estimator (``--state est`` or ``robot``).
+- ``gyro_bias`` [rad/s]: the same for the gyro's constant bias (in place of ``estimation.GYRO_BIAS``).
+  Needs the estimator.
 - ``model`` [fraction]: the earlier campaigns' composite, kept as shorthand: ``mass`` and
   ``stiffness`` at the same magnitude.
 
@@ -64,7 +66,7 @@ from . import terrain as T
 SOURCES: dict[str, tuple[int, str]] = {
     "none": (0, ""), "terrain": (1, "m"), "timing": (2, "s"), "push": (3, "N"), "model": (4, "×"),
     "payload": (5, "kg"), "mass": (6, "×"), "stiffness": (7, "×"), "contact": (8, "s"), "height": (9, "m"),
-    "delay": (10, "s"), "loss": (11, "s"), "accel_bias": (12, "m/s²"),
+    "delay": (10, "s"), "loss": (11, "s"), "accel_bias": (12, "m/s²"), "gyro_bias": (13, "rad/s"),
 }
 #: The control period the ``delay`` source counts in (s).
 TICK = 1e-3
@@ -128,6 +130,7 @@ def describe(name: str, mag: float) -> str:
         "delay": lambda: f"delay +{mag * 1000:g} ms",
         "loss": lambda: f"sample loss {mag * 1000:g} ms bursts",
         "accel_bias": lambda: f"accelerometer bias ±{mag:g} m/s²",
+        "gyro_bias": lambda: f"gyro bias ±{mag:g} rad/s",
     }[name]()
 
 
@@ -166,6 +169,8 @@ class Built:
     lost_samples: list = dataclasses.field(default_factory=list)
     #: The simulated IMU's accelerometer bias (m/s², IMU frame; ``accel_bias``), or None: the default.
     accel_bias: list | None = None
+    #: The simulated IMU's gyro bias (rad/s, IMU frame; ``gyro_bias``), or None: the default.
+    gyro_bias: list | None = None
 
 
 def _free_body(m: mujoco.MjModel) -> int:
@@ -358,9 +363,11 @@ def build(sources: Sequence[Sequence], seed: int, duration: float, path=None, jo
             draws["loss_bursts"] = len(lost)
         elif name == "accel_bias":
             draws["accel_bias"] = [round(float(x), 4) for x in gen.uniform(-mag, mag, 3)]
+        elif name == "gyro_bias":
+            draws["gyro_bias"] = [round(float(x), 6) for x in gen.uniform(-mag, mag, 3)]
     mujoco.mj_setConst(m, mujoco.MjData(m))  # subtree masses etc. after the mass edits
     perturb = None if not hooks else hooks[0] if len(hooks) == 1 else T.Chain(*hooks)
-    return Built(m, perturb, offset, draws, lost if "loss" in names else [], draws.get("accel_bias"))
+    return Built(m, perturb, offset, draws, lost if "loss" in names else [], draws.get("accel_bias"), draws.get("gyro_bias"))
 
 
 def loss_bursts(gen: np.random.Generator, length: float, duration: float) -> list[tuple[float, float]]:
