@@ -3,7 +3,8 @@ on the InEKF's estimate with the estimator's touchdown detector (as on the robot
 IMU noise and constant biases. Per stance after ``--after`` s: the landing foot's lower contact
 point over the last stance foot's (on the clock's last stance tick), in the estimate and in the
 truth, and their difference split into the base's share (estimated base, true joints) and the
-joints' share (true base, estimated joints). Also the estimate's tilt error (pitch about the
+joints' share (true base, estimated joints), and how much the estimated pelvis height's error
+changed between the two ticks. Also the estimate's tilt error (pitch about the
 heading's lateral axis, roll about its forward axis; rotation vector of R_est R_trueᵀ, mrad).
 
 The kinematic touchdown (`controller.touchdown_height`) compares exactly those two heights in the
@@ -111,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
                 "estimate_mm": over(qe[k], qe[g]), "truth_mm": true,
                 "base_share_mm": over(mix(qe[k], qt[k]), mix(qe[g], qt[g])) - true,
                 "joint_share_mm": over(mix(qt[k], qe[k]), mix(qt[g], qe[g])) - true,
+                "pelvis_z_error_change_mm": 1e3 * ((qe[k, 2] - qt[k, 2]) - (qe[g, 2] - qt[g, 2])),
             })
     m = ts > a.after
     err = rotation_vectors(quat_rotations(qe[m]) @ np.transpose(quat_rotations(qt[m]), (0, 2, 1)))
@@ -122,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
                      "p90": round(float(np.percentile(x, 90)), 2)}
     out = {"speed": a.speed, "seed": a.seed, "accel_bias": accel_bias, "gyro_bias": gyro_bias, "fell": res.fell,
            "time_to_fall": res.time_to_fall, "stances": len(rows), "pitch_error_mrad": pct(pitch), "roll_error_mrad": pct(roll)}
-    for key in ("estimate_mm", "truth_mm", "base_share_mm", "joint_share_mm"):
+    for key in ("estimate_mm", "truth_mm", "base_share_mm", "joint_share_mm", "pelvis_z_error_change_mm"):
         if rows:
             out[key] = pct([r[key] for r in rows])
     if "estimate_mm" in out:
