@@ -738,7 +738,8 @@ type Landing = (usize, f64, f64);
 /// with negative values, ending the flight that long in). Touchdowns: (foot, offset after it, the
 /// lateness imposed).
 fn adapted_footsteps_alternating(extra: &str, late: [f64; 2], ticks: usize) -> (Vec<Landing>, Vec<(usize, f64, f64)>) {
-    let text = without_line(&held_pose_settings(), "footstep_adaptation_gain").replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
+    let text =
+        without_line(&held_pose_settings(), "footstep_adaptation_gain").replacen("[controller]\n", &format!("[controller]\n{extra}"), 1);
     let settings = ControllerSettings::from_toml_str(&text).expect("settings");
     let mut c = Controller::new(dynamics::Cassie::shipped().expect("model"), settings).expect("controller");
     let (q, v) = stand();
