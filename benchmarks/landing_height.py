@@ -20,6 +20,7 @@ import argparse
 import json
 import tomllib
 
+import mujoco
 import numpy as np
 
 from cassie_control import Dynamics, model_path
@@ -40,22 +41,20 @@ def contact_points() -> dict[int, list[tuple[str, np.ndarray]]]:
     return pts
 
 
-def quat_rotations(q: np.ndarray) -> np.ndarray:
-    """World rotations (n, 3, 3) of base quaternions q[:, 3:7] (w, x, y, z)."""
-    w, x, y, z = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
-
-def rotation_vectors(r: np.ndarray) -> np.ndarray:
-    """Rotation vectors (n, 3) of rotation matrices (n, 3, 3)."""
-    angle = np.arccos(np.clip((np.trace(r, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
-    axis = np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], -1)
-    scale = np.where(angle > 1e-12, angle / (2.0 * np.sin(np.maximum(angle, 1e-12))), 0.5)
-    return axis * scale[:, None]
+def tilt_errors(q_est: np.ndarray, q_true: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample, the estimate's orientation error (the world rotation vector of R_est R_trueᵀ)
+    about the true heading's lateral axis (pitch) and forward axis (roll), rad."""
+    pitch, roll = np.empty(len(q_est)), np.empty(len(q_est))
+    local, rot = np.zeros(3), np.zeros(9)
+    for n, (qe, qt) in enumerate(zip(q_est, q_true)):
+        mujoco.mju_subQuat(local, qe[3:7], qt[3:7])  # qt ⊗ exp(local) = qe
+        mujoco.mju_quat2Mat(rot, qt[3:7])
+        r = rot.reshape(3, 3)
+        err = r @ local
+        fwd = r[:2, 0] / np.linalg.norm(r[:2, 0])
+        pitch[n] = -fwd[1] * err[0] + fwd[0] * err[1]
+        roll[n] = fwd[0] * err[0] + fwd[1] * err[1]
+    return pitch, roll
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -115,11 +114,7 @@ def main(argv: list[str] | None = None) -> int:
                 "pelvis_z_error_change_mm": 1e3 * ((qe[k, 2] - qt[k, 2]) - (qe[g, 2] - qt[g, 2])),
             })
     m = ts > a.after
-    err = rotation_vectors(quat_rotations(qe[m]) @ np.transpose(quat_rotations(qt[m]), (0, 2, 1)))
-    heading = quat_rotations(qt[m])[:, :, 0]
-    fwd = heading[:, :2] / np.linalg.norm(heading[:, :2], axis=1, keepdims=True)
-    pitch = 1e3 * (-fwd[:, 1] * err[:, 0] + fwd[:, 0] * err[:, 1])
-    roll = 1e3 * (fwd[:, 0] * err[:, 0] + fwd[:, 1] * err[:, 1])
+    pitch, roll = (1e3 * e for e in tilt_errors(qe[m], qt[m]))
     pct = lambda x: {"median": round(float(np.median(x)), 2), "p10": round(float(np.percentile(x, 10)), 2),
                      "p90": round(float(np.percentile(x, 90)), 2)}
     out = {"speed": a.speed, "seed": a.seed, "accel_bias": accel_bias, "gyro_bias": gyro_bias, "fell": res.fell,
