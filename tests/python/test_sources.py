@@ -231,23 +231,23 @@ def test_lost_samples_reach_the_estimator_as_a_bridged_gap():
 
 def test_accel_bias_is_drawn_per_seed_within_its_bound():
     b = S.build(S.parse("accel_bias=0.08"), 3, 10.0)
-    assert len(b.accel_bias) == 3 and all(abs(x) <= 0.08 for x in b.accel_bias)
-    assert max(abs(x) for x in b.accel_bias) > 0.0
-    assert b.draws == {"accel_bias": b.accel_bias}
-    assert S.build(S.parse("accel_bias=0.08"), 3, 10.0).accel_bias == b.accel_bias
-    assert S.build(S.parse("accel_bias=0.08"), 4, 10.0).accel_bias != b.accel_bias
+    assert len(b.draws["accel_bias"]) == 3 and all(abs(x) <= 0.08 for x in b.draws["accel_bias"])
+    assert max(abs(x) for x in b.draws["accel_bias"]) > 0.0
+    assert b.draws == b.imu_biases() == {"accel_bias": b.draws["accel_bias"]}
+    assert S.build(S.parse("accel_bias=0.08"), 3, 10.0).imu_biases().get("accel_bias") == b.draws["accel_bias"]
+    assert S.build(S.parse("accel_bias=0.08"), 4, 10.0).imu_biases().get("accel_bias") != b.draws["accel_bias"]
     # Composed with another source, the same seed draws the same bias.
-    assert S.build(S.parse("accel_bias=0.08+timing=0.03"), 3, 10.0).accel_bias == b.accel_bias
-    assert S.build(S.parse("none"), 3, 10.0).accel_bias is None
+    assert S.build(S.parse("accel_bias=0.08+timing=0.03"), 3, 10.0).imu_biases().get("accel_bias") == b.draws["accel_bias"]
+    assert S.build(S.parse("none"), 3, 10.0).imu_biases().get("accel_bias") is None
     assert S.describe("accel_bias", 0.08) == "accelerometer bias ±0.08 m/s²"
 
 
 def test_gyro_bias_is_drawn_per_seed_apart_from_the_accelerometers():
     b = S.build(S.parse("gyro_bias=0.005+accel_bias=0.08"), 3, 10.0)
-    assert len(b.gyro_bias) == 3 and all(abs(x) <= 0.005 for x in b.gyro_bias)
-    assert max(abs(x) for x in b.gyro_bias) > 0.0
-    assert b.draws["gyro_bias"] == b.gyro_bias
+    assert len(b.draws["gyro_bias"]) == 3 and all(abs(x) <= 0.005 for x in b.draws["gyro_bias"])
+    assert max(abs(x) for x in b.draws["gyro_bias"]) > 0.0
+    assert b.imu_biases() == {"accel_bias": b.draws["accel_bias"], "gyro_bias": b.draws["gyro_bias"]}
     # Each source draws from its own generator: adding the gyro's leaves the accelerometer's.
-    assert b.accel_bias == S.build(S.parse("accel_bias=0.08"), 3, 10.0).accel_bias
-    assert S.build(S.parse("gyro_bias=0.005"), 4, 10.0).gyro_bias != S.build(S.parse("gyro_bias=0.005"), 3, 10.0).gyro_bias
-    assert S.build(S.parse("accel_bias=0.08"), 3, 10.0).gyro_bias is None
+    assert b.draws["accel_bias"] == S.build(S.parse("accel_bias=0.08"), 3, 10.0).imu_biases().get("accel_bias")
+    assert S.build(S.parse("gyro_bias=0.005"), 4, 10.0).imu_biases().get("gyro_bias") != S.build(S.parse("gyro_bias=0.005"), 3, 10.0).imu_biases().get("gyro_bias")
+    assert S.build(S.parse("accel_bias=0.08"), 3, 10.0).imu_biases().get("gyro_bias") is None

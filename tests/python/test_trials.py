@@ -271,12 +271,12 @@ def test_the_imu_bias_sources_reach_the_estimators_imu(monkeypatch):
     monkeypatch.setattr(estimation, "EstimatorObserver", fake)
     with pytest.raises(Stop):
         trials.run_trial(trials.make_spec(1.0, "off", "accel_bias=0.08", 5, 2.0, state="robot"))
-    assert seen["accel_bias"] == S.build(S.parse("accel_bias=0.08"), 5, 2.0).accel_bias
+    assert seen["accel_bias"] == S.build(S.parse("accel_bias=0.08"), 5, 2.0).imu_biases().get("accel_bias")
     assert "gyro_bias" not in seen
     seen.clear()
     with pytest.raises(Stop):
         trials.run_trial(trials.make_spec(1.0, "off", "gyro_bias=0.005", 5, 2.0, state="est"))
-    assert seen["gyro_bias"] == S.build(S.parse("gyro_bias=0.005"), 5, 2.0).gyro_bias
+    assert seen["gyro_bias"] == S.build(S.parse("gyro_bias=0.005"), 5, 2.0).imu_biases().get("gyro_bias")
     seen.clear()
     with pytest.raises(Stop):
         trials.run_trial(trials.make_spec(1.0, "off", "none", 5, 2.0, state="robot"))

@@ -68,6 +68,8 @@ SOURCES: dict[str, tuple[int, str]] = {
     "payload": (5, "kg"), "mass": (6, "×"), "stiffness": (7, "×"), "contact": (8, "s"), "height": (9, "m"),
     "delay": (10, "s"), "loss": (11, "s"), "accel_bias": (12, "m/s²"), "gyro_bias": (13, "rad/s"),
 }
+#: Sources that bias the estimator's simulated IMU (named as ``EstimatorObserver``'s arguments).
+IMU_BIAS_SOURCES = ("accel_bias", "gyro_bias")
 #: The control period the ``delay`` source counts in (s).
 TICK = 1e-3
 #: Half-widths (m) of the box about the pelvis's centre of mass, in the pelvis frame, where the
@@ -167,10 +169,11 @@ class Built:
     draws: dict
     #: Intervals [t0, t1) (s) in which the estimator gets no sensor sample (``loss``).
     lost_samples: list = dataclasses.field(default_factory=list)
-    #: The simulated IMU's accelerometer bias (m/s², IMU frame; ``accel_bias``), or None: the default.
-    accel_bias: list | None = None
-    #: The simulated IMU's gyro bias (rad/s, IMU frame; ``gyro_bias``), or None: the default.
-    gyro_bias: list | None = None
+
+    def imu_biases(self) -> dict:
+        """The simulated IMU's drawn biases (``accel_bias`` m/s², ``gyro_bias`` rad/s, IMU frame)
+        as ``EstimatorObserver`` keyword arguments; the sources not composed are left out."""
+        return {k: self.draws[k] for k in IMU_BIAS_SOURCES if k in self.draws}
 
 
 def _free_body(m: mujoco.MjModel) -> int:
@@ -367,7 +370,7 @@ def build(sources: Sequence[Sequence], seed: int, duration: float, path=None, jo
             draws["gyro_bias"] = [round(float(x), 6) for x in gen.uniform(-mag, mag, 3)]
     mujoco.mj_setConst(m, mujoco.MjData(m))  # subtree masses etc. after the mass edits
     perturb = None if not hooks else hooks[0] if len(hooks) == 1 else T.Chain(*hooks)
-    return Built(m, perturb, offset, draws, lost if "loss" in names else [], draws.get("accel_bias"), draws.get("gyro_bias"))
+    return Built(m, perturb, offset, draws, lost if "loss" in names else [])
 
 
 def loss_bursts(gen: np.random.Generator, length: float, duration: float) -> list[tuple[float, float]]:

@@ -284,16 +284,13 @@ def run_trial(spec: dict, trace: bool = False) -> dict:
         est_text = estimator_settings_for(spec["condition"])
         observer = EstimatorObserver(noise=True, seed=int(np.random.default_rng([seed, 1000]).integers(2 ** 31)),
                                      feed_contacts=spec["state"] == "robot", lost=built.lost_samples,
-                                     **({} if est_text is None else {"settings_toml": est_text}),
-                                     **({} if built.accel_bias is None else {"accel_bias": built.accel_bias}),
-                                     **({} if built.gyro_bias is None else {"gyro_bias": built.gyro_bias}))
+                                     **({} if est_text is None else {"settings_toml": est_text}), **built.imu_biases())
     elif spec.get("state", "true") != "true":
         raise ValueError(f"unknown state {spec['state']!r} (one of {', '.join(STATES)})")
     elif "loss" in dict(srcs):
         raise ValueError("source 'loss' drops the estimator's sensor samples: it needs --state est or robot")
-    elif "accel_bias" in dict(srcs) or "gyro_bias" in dict(srcs):
-        name = "accel_bias" if "accel_bias" in dict(srcs) else "gyro_bias"
-        raise ValueError(f"source {name!r} biases the estimator's IMU: it needs --state est or robot")
+    elif biased := [n for n in S.IMU_BIAS_SOURCES if n in dict(srcs)]:
+        raise ValueError(f"source {biased[0]!r} biases the estimator's IMU: it needs --state est or robot")
     sensor = sim.ContactSensor(m, names)
     n = int(round(dur / 1e-3))
     t_arr, mode, alpha = np.zeros(n), np.full(n, -1), np.zeros(n)
